@@ -1,0 +1,101 @@
+"""One exception hierarchy for ihmkit.
+
+Every class derives from :class:`IhmkitError` *and* from the builtin that fits
+it, so callers may catch either ``ihmkit.errors.ConfigurationError`` or plain
+``ValueError``. Hardware faults carry the motor ids (or the port) they concern.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "IhmkitError",
+    "ConfigurationError",
+    "ShapeError",
+    "InfeasibleStateError",
+    "NoPathError",
+    "CommunicationError",
+    "CommTimeoutError",
+    "ChecksumError",
+    "PacketError",
+    "DisconnectedError",
+    "PortBusyError",
+    "HardwareFault",
+    "ServoHardwareError",
+    "StaleFeedbackError",
+    "SafetyLimitError",
+]
+
+
+class IhmkitError(Exception):
+    """Base class of every error ihmkit raises on purpose."""
+
+
+class ConfigurationError(IhmkitError, ValueError):
+    """A value handed to ihmkit is malformed, out of range or inconsistent."""
+
+
+class ShapeError(ConfigurationError):
+    """An object shape is not a valid convex polygon (or does not fit the hand)."""
+
+
+class InfeasibleStateError(IhmkitError, ValueError):
+    """A grasp state violates the hand's kinematics (closure, limits, contact range)."""
+
+
+class NoPathError(IhmkitError, RuntimeError):
+    """A planner found no plan: the goal is unreachable or a search limit was hit."""
+
+    def __init__(self, message: str, *, reason: str = "exhausted", expansions: int = 0):
+        super().__init__(message)
+        self.reason = reason
+        self.expansions = expansions
+
+
+class CommunicationError(IhmkitError, ConnectionError):
+    """A transaction with a device failed (after any retries)."""
+
+    def __init__(self, message: str, *, ids: tuple[int, ...] = (), tries: int = 0):
+        super().__init__(message)
+        self.ids = tuple(ids)
+        self.tries = tries
+
+
+class CommTimeoutError(CommunicationError, TimeoutError):
+    """A device did not answer within its deadline."""
+
+
+class ChecksumError(CommunicationError):
+    """A reply arrived with a bad checksum or CRC."""
+
+
+class PacketError(CommunicationError):
+    """A reply was short, malformed, or came from the wrong device."""
+
+
+class DisconnectedError(CommunicationError):
+    """The port or adapter vanished (unplugged, closed underneath us)."""
+
+
+class PortBusyError(CommunicationError):
+    """The port is owned by another process or another transaction."""
+
+
+class HardwareFault(IhmkitError, RuntimeError):
+    """A device reports a fault of its own (error byte, overload, overheating)."""
+
+    def __init__(self, message: str, *, ids: tuple[int, ...] = (), code: int = 0):
+        super().__init__(message)
+        self.ids = tuple(ids)
+        self.code = code
+
+
+class ServoHardwareError(HardwareFault):
+    """A servo's status packet or Hardware Error Status register flags an error."""
+
+
+class StaleFeedbackError(HardwareFault):
+    """Feedback (a pose, a position) is older than the watchdog allows."""
+
+
+class SafetyLimitError(ConfigurationError):
+    """A command would exceed a configured position, current or velocity limit."""
