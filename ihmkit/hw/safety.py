@@ -1,0 +1,597 @@
+"""Safety: the end-of-run policy, a guard that applies it, a feedback watchdog, a run log.
+
+* :class:`EndPolicy` and :func:`apply_end_policy` - the explicit end state of a hand,
+  applied motor by motor with bounded retries; one motor failing never skips the others.
+* :class:`SafeStateGuard` - a context manager that applies the policy on exit, on any
+  exception and on ``KeyboardInterrupt``, logs what it did, and re-raises.
+* :class:`Watchdog` - raises :class:`~ihmkit.errors.StaleFeedbackError` when the latest
+  feedback is older than its timeout (injected clock).
+* :class:`RunLog` and :func:`read_run_log` - a JSON-lines log flushed record by record, so
+  a crash keeps everything written before it.
+
+Typical use::
+
+    with RunLog("run.jsonl") as log, SafeStateGuard(bus, EndPolicy.HOLD, log=log):
+        ...  # the control loop
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ihmkit._validation import check_scalar
+from ihmkit.errors import ConfigurationError, HardwareFault, StaleFeedbackError
+from ihmkit.hw.interfaces import Clock, OperatingMode, ServoBus
+
+__all__ = [
+    "EndPolicy",
+    "apply_end_policy",
+    "SafeStateGuard",
+    "Watchdog",
+    "RunLog",
+    "read_run_log",
+]
+
+_PARK_TOLERANCE = 0.02  # rad: a parked motor within this of its park position has arrived
+_PARK_POLL = 0.01  # s between position reads while waiting for the park to finish
+
+
+class EndPolicy(enum.Enum):
+    """What the hand does when a run ends, normally or on a fault.
+
+    * ``HOLD`` - current-limited hold at the present position (current-based position
+      mode, goal current ``hold_current`` when given, goal position = present position,
+      torque on). A motor whose hold fails is torqued off instead.
+    * ``PARK_THEN_RELEASE`` - move to the park positions, wait until they are reached or
+      a deadline passes, then torque off.
+    * ``TORQUE_OFF`` - torque off at once.
+    """
+
+    HOLD = "hold"
+    PARK_THEN_RELEASE = "park_then_release"
+    TORQUE_OFF = "torque_off"
+
+
+Report = Callable[[dict[str, Any]], None]
+
+
+def _retry(action: Callable[[], Any], tries: int) -> Any:
+    """Run ``action`` up to ``tries`` times; return its result or raise the last error.
+
+    Only :class:`Exception` is retried; an interrupt propagates at once.
+    """
+    last: Exception | None = None
+    for _ in range(tries):
+        try:
+            return action()
+        except Exception as err:  # noqa: BLE001 - a safety write retries whatever failed
+            last = err
+    assert last is not None
+    raise last
+
+
+def _hold_one(bus: ServoBus, name: str, hold_current: float | None, tries: int) -> None:
+    position = _retry(lambda: bus.read_positions([name])[name], tries)
+    _retry(lambda: bus.set_operating_mode(name, OperatingMode.CURRENT_BASED_POSITION), tries)
+    if hold_current is not None:
+        _retry(lambda: bus.write_goal_currents({name: hold_current}), tries)
+    _retry(lambda: bus.write_goal_positions({name: position}), tries)
+    _retry(lambda: bus.set_torque(True, [name]), tries)
+
+
+def _park_one(
+    bus: ServoBus, name: str, goal: float, hold_current: float | None, tries: int
+) -> None:
+    mode = OperatingMode.POSITION if hold_current is None else OperatingMode.CURRENT_BASED_POSITION
+    _retry(lambda: bus.set_operating_mode(name, mode), tries)
+    if hold_current is not None:
+        _retry(lambda: bus.write_goal_currents({name: hold_current}), tries)
+    _retry(lambda: bus.write_goal_positions({name: goal}), tries)
+    _retry(lambda: bus.set_torque(True, [name]), tries)
+
+
+def _torque_off_one(bus: ServoBus, name: str, tries: int) -> None:
+    _retry(lambda: bus.set_torque(False, [name]), tries)
+
+
+def _wait_parked(
+    bus: ServoBus,
+    goals: Mapping[str, float],
+    *,
+    clock: Clock,
+    sleep: Callable[[float], None],
+    timeout: float,
+) -> set[str]:
+    """Poll positions until every motor in ``goals`` is parked or ``timeout`` passes.
+
+    Returns the names that arrived. Read errors while waiting are tolerated: the
+    deadline bounds the wait, and the motors are torqued off afterwards anyway.
+    """
+    arrived: set[str] = set()
+    deadline = clock() + timeout
+    while True:
+        for name in goals:
+            if name in arrived:
+                continue
+            try:
+                position = bus.read_positions([name])[name]
+            except Exception:  # noqa: BLE001 - keep waiting until the deadline
+                continue
+            if abs(position - goals[name]) <= _PARK_TOLERANCE:
+                arrived.add(name)
+        if len(arrived) == len(goals) or clock() >= deadline:
+            return arrived
+        sleep(_PARK_POLL)
+
+
+def apply_end_policy(
+    bus: ServoBus,
+    policy: EndPolicy,
+    *,
+    park_positions: Mapping[str, float] | None = None,
+    hold_current: float | None = None,
+    tries: int = 5,
+    clock: Clock = time.monotonic,
+    sleep: Callable[[float], None] = time.sleep,
+    park_timeout: float = 2.0,
+    names: Sequence[str] | None = None,
+    report: Report | None = None,
+) -> dict[str, BaseException]:
+    """Put every motor of ``bus`` in the state ``policy`` defines, motor by motor.
+
+    Parameters
+    ----------
+    bus : ServoBus
+        The servos to make safe.
+    policy : EndPolicy
+        The end state.
+    park_positions : mapping of str to float, optional
+        Park position of each motor, rad; required (for every motor) by
+        ``PARK_THEN_RELEASE``.
+    hold_current : float, optional
+        Goal current while holding or parking, A (a current limit); None keeps the
+        servo's present goal current.
+    tries : int
+        Attempts for each safety write of each motor (at least 1). A safety write
+        never gets fewer tries than the reads that guard it: pass at least the
+        bus's read retries.
+    clock, sleep : callable
+        Time source and sleep used while waiting for a park (injected in simulation).
+    park_timeout : float
+        Longest wait for the park positions, s, before releasing anyway.
+    names : sequence of str, optional
+        The motors to treat; default all of ``bus.motor_names``.
+    report : callable, optional
+        Called with one dict per motor and step (``motor``, ``action``, ``ok``,
+        ``error``) so a caller can log exactly what happened.
+
+    Returns
+    -------
+    dict of str to BaseException
+        The motors that could not be made safe at all (their last error). An empty
+        dict means every motor is in the policy's state or, after a failed hold, torqued
+        off; a hold that fell back to torque off is reported but not a failure.
+
+    Raises
+    ------
+    ConfigurationError
+        Before touching any motor, when ``tries < 1`` or park positions are missing.
+    KeyboardInterrupt
+        Re-raised only after every motor has been treated, when one arrived meanwhile.
+    """
+    if isinstance(tries, bool) or not isinstance(tries, int) or tries < 1:
+        raise ConfigurationError(f"tries must be an int >= 1, got {tries!r}")
+    if not isinstance(policy, EndPolicy):
+        raise ConfigurationError(f"policy must be an EndPolicy, got {policy!r}")
+    todo = tuple(bus.motor_names if names is None else names)
+    if hold_current is not None:
+        hold_current = check_scalar("hold_current", hold_current, nonnegative=True)
+    park_timeout = check_scalar("park_timeout", park_timeout, nonnegative=True)
+    goals: dict[str, float] = {}
+    if policy is EndPolicy.PARK_THEN_RELEASE:
+        missing = [n for n in todo if park_positions is None or n not in park_positions]
+        if missing:
+            raise ConfigurationError(f"PARK_THEN_RELEASE needs park positions for {missing}")
+        assert park_positions is not None
+        goals = {n: check_scalar(f"park_positions[{n!r}]", park_positions[n]) for n in todo}
+
+    failures: dict[str, BaseException] = {}
+    interrupt: BaseException | None = None
+
+    def note(motor: str, action: str, error: BaseException | None) -> None:
+        if report is not None:
+            entry = {"motor": motor, "action": action, "ok": error is None}
+            entry["error"] = None if error is None else f"{type(error).__name__}: {error}"
+            try:
+                report(entry)
+            except Exception:  # noqa: BLE001 - a failing logger must not stop the safe state
+                pass
+
+    def attempt(motor: str, action: str, fn: Callable[[], None]) -> BaseException | None:
+        nonlocal interrupt
+        try:
+            fn()
+        except Exception as err:  # noqa: BLE001
+            note(motor, action, err)
+            return err
+        except BaseException as err:  # KeyboardInterrupt, SystemExit: finish the others first
+            interrupt = interrupt or err
+            note(motor, action, err)
+            return err
+        note(motor, action, None)
+        return None
+
+    parked: list[str] = []
+    for name in todo:
+        if policy is EndPolicy.HOLD:
+            err = attempt(name, "hold", lambda n=name: _hold_one(bus, n, hold_current, tries))
+            if err is not None:
+                err = attempt(name, "torque_off", lambda n=name: _torque_off_one(bus, n, tries))
+        elif policy is EndPolicy.PARK_THEN_RELEASE:
+            err = attempt(
+                name, "park", lambda n=name: _park_one(bus, n, goals[n], hold_current, tries)
+            )
+            if err is None:
+                parked.append(name)
+            else:  # cannot park it: release it now rather than leave it driven
+                err = attempt(name, "torque_off", lambda n=name: _torque_off_one(bus, n, tries))
+        else:
+            err = attempt(name, "torque_off", lambda n=name: _torque_off_one(bus, n, tries))
+        if err is not None:
+            failures[name] = err
+
+    if parked:
+        try:
+            arrived = _wait_parked(
+                bus, {n: goals[n] for n in parked}, clock=clock, sleep=sleep, timeout=park_timeout
+            )
+        except BaseException as err:  # an interrupt while waiting: release at once
+            interrupt = interrupt or err
+            arrived = set()
+        for name in parked:
+            if name not in arrived:
+                note(name, "park_timeout", None)
+            err = attempt(name, "torque_off", lambda n=name: _torque_off_one(bus, n, tries))
+            if err is not None:
+                failures[name] = err
+
+    if interrupt is not None:
+        raise interrupt
+    return failures
+
+
+class SafeStateGuard:
+    """Apply an :class:`EndPolicy` when the ``with`` block ends, however it ends.
+
+    On a normal exit, on any exception and on ``KeyboardInterrupt`` the policy is
+    applied motor by motor (:func:`apply_end_policy`), a ``safe_state`` record is
+    written to ``log``, and any exception in flight is re-raised unchanged (with a
+    note naming the motors that could not be made safe). On a normal exit, motors that
+    could not be made safe raise :class:`~ihmkit.errors.HardwareFault`.
+
+    Parameters
+    ----------
+    bus : ServoBus
+        The servos to protect.
+    policy : EndPolicy
+        The end state.
+    log : RunLog, optional
+        Where to record what was done.
+    **kwargs
+        Passed to :func:`apply_end_policy` (``park_positions``, ``hold_current``,
+        ``tries``, ``clock``, ``sleep``, ``park_timeout``); checked here, up front.
+    """
+
+    def __init__(
+        self,
+        bus: ServoBus,
+        policy: EndPolicy,
+        *,
+        log: RunLog | None = None,
+        park_positions: Mapping[str, float] | None = None,
+        hold_current: float | None = None,
+        tries: int = 5,
+        clock: Clock = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+        park_timeout: float = 2.0,
+    ) -> None:
+        if not isinstance(policy, EndPolicy):
+            raise ConfigurationError(f"policy must be an EndPolicy, got {policy!r}")
+        if isinstance(tries, bool) or not isinstance(tries, int) or tries < 1:
+            raise ConfigurationError(f"tries must be an int >= 1, got {tries!r}")
+        if policy is EndPolicy.PARK_THEN_RELEASE:
+            missing = [n for n in bus.motor_names if n not in (park_positions or {})]
+            if missing:
+                raise ConfigurationError(f"PARK_THEN_RELEASE needs park positions for {missing}")
+        self.bus = bus
+        self.policy = policy
+        self.log = log
+        self._kwargs = dict(
+            park_positions=None if park_positions is None else dict(park_positions),
+            hold_current=hold_current,
+            tries=tries,
+            clock=clock,
+            sleep=sleep,
+            park_timeout=park_timeout,
+        )
+        self.applied = False
+        self.failures: dict[str, BaseException] = {}
+        self.steps: list[dict[str, Any]] = []
+
+    def __enter__(self) -> SafeStateGuard:
+        return self
+
+    def apply(self, reason: str = "requested") -> dict[str, BaseException]:
+        """Apply the policy now (once; later calls return the first result)."""
+        if self.applied:
+            return self.failures
+        self.applied = True
+        self.steps = []
+        try:
+            self.failures = apply_end_policy(
+                self.bus, self.policy, report=self.steps.append, **self._kwargs
+            )
+        finally:
+            self._record(reason)
+        return self.failures
+
+    def _record(self, reason: str) -> None:
+        if self.log is None or self.log.closed:
+            return
+        try:
+            self.log.write(
+                {
+                    "event": "safe_state",
+                    "policy": self.policy,
+                    "reason": reason,
+                    "steps": self.steps,
+                    "failures": {n: f"{type(e).__name__}: {e}" for n, e in self.failures.items()},
+                }
+            )
+        except Exception:  # noqa: BLE001 - never mask the fault that brought us here
+            pass
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        reason = "normal exit" if exc_type is None else f"{exc_type.__name__}: {exc}"
+        try:
+            failures = self.apply(reason)
+        except BaseException as err:  # an interrupt while making safe
+            if exc is not None:
+                raise err from exc
+            raise
+        if failures:
+            detail = ", ".join(f"{n} ({type(e).__name__}: {e})" for n, e in failures.items())
+            message = f"safe state ({self.policy.value}) not reached for motors: {detail}"
+            if exc is None:
+                raise HardwareFault(message) from next(iter(failures.values()))
+            exc.add_note(message)
+        return False
+
+
+class Watchdog:
+    """Raise when feedback goes stale.
+
+    Parameters
+    ----------
+    timeout : float
+        Largest allowed age of the latest feedback, s.
+    clock : callable
+        Time source, s; the watchdog is armed at ``clock()`` on construction and on
+        :meth:`reset`, so it also trips when no feedback ever arrives.
+    name : str
+        What is being watched, for the error message.
+    """
+
+    def __init__(self, timeout: float, *, clock: Clock = time.monotonic, name: str = "feedback"):
+        self.timeout = check_scalar("timeout", timeout, positive=True)
+        self.clock = clock
+        self.name = name
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget past feedback and re-arm at the present time."""
+        self.last_stamp: float | None = None
+        self._armed_at = float(self.clock())
+
+    def feed(self, stamp: float | None = None) -> None:
+        """Record feedback observed at ``stamp`` (default: now). Older stamps are ignored."""
+        stamp = float(self.clock()) if stamp is None else check_scalar("stamp", stamp)
+        if self.last_stamp is None or stamp > self.last_stamp:
+            self.last_stamp = stamp
+
+    def age(self, now: float | None = None) -> float:
+        """Age of the latest feedback (or time since arming, when none came), s."""
+        now = float(self.clock()) if now is None else float(now)
+        ref = self._armed_at if self.last_stamp is None else self.last_stamp
+        return now - ref
+
+    def check(self, now: float | None = None) -> None:
+        """Raise :class:`~ihmkit.errors.StaleFeedbackError` when the feedback is too old."""
+        age = self.age(now)
+        if age > self.timeout:
+            what = "no feedback yet" if self.last_stamp is None else "latest feedback"
+            raise StaleFeedbackError(
+                f"{self.name} stale: {what} {age:.3f} s old, limit {self.timeout:.3f} s"
+            )
+
+
+def _jsonable(obj: Any) -> Any:
+    """Convert ``obj`` to plain JSON types: arrays to lists, enums to values, and so on.
+
+    Non-finite floats become None (strict JSON has no NaN).
+    """
+    if obj is None or isinstance(obj, bool | str | int):
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, enum.Enum):
+        return _jsonable(obj.value)
+    if isinstance(obj, np.generic):
+        return _jsonable(obj.item())
+    if isinstance(obj, np.ndarray):
+        return [_jsonable(v) for v in obj.tolist()] if obj.ndim else _jsonable(obj.item())
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return {_key(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple | set | frozenset):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, BaseException):
+        return {"type": type(obj).__name__, "message": str(obj)}
+    if isinstance(obj, Path):
+        return str(obj)
+    return repr(obj)
+
+
+def _key(key: Any) -> str:
+    if isinstance(key, enum.Enum):
+        return str(key.value)
+    return key if isinstance(key, str) else str(key)
+
+
+class RunLog:
+    """A JSON-lines run log: one record per line, flushed as it goes.
+
+    Each record is written with one ``write`` call and flushed at once (and
+    ``os.fsync``-ed when ``fsync`` is True), so a crash loses at most the record being
+    written. Records get a sequence number ``seq`` and, when a clock is given, a time
+    stamp ``t``. Numpy arrays and scalars, dataclasses, enums and exceptions are stored
+    as plain JSON.
+
+    As a context manager it writes a ``start`` record on entry and an ``end`` record on
+    exit with the ``outcome`` (``ok``, ``error`` or ``interrupted``) and, after an
+    exception, its ``error_type`` and ``message``; the exception is not swallowed.
+
+    Parameters
+    ----------
+    path : str or Path
+        File to write (truncated unless ``append``).
+    clock : callable, optional
+        Time source for the ``t`` field.
+    fsync : bool
+        Also ``os.fsync`` after every record (survives power loss, costs time).
+    append : bool
+        Append to an existing file instead of truncating it.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        clock: Clock | None = None,
+        fsync: bool = False,
+        append: bool = False,
+    ) -> None:
+        self.path = Path(path)
+        self.clock = clock
+        self.fsync = bool(fsync)
+        self._seq = 0
+        self._file = open(self.path, "a" if append else "w", encoding="utf-8")  # noqa: SIM115
+
+    @property
+    def closed(self) -> bool:
+        return self._file.closed
+
+    def write(self, record: Mapping[str, Any]) -> None:
+        """Append one record (a mapping) and flush it."""
+        if self._file.closed:
+            raise ConfigurationError(f"run log {self.path} is closed")
+        if not isinstance(record, Mapping):
+            raise ConfigurationError(f"a run-log record must be a mapping, got {record!r}")
+        out: dict[str, Any] = {"seq": self._seq}
+        if self.clock is not None:
+            out["t"] = float(self.clock())
+        out.update(_jsonable(record))
+        line = json.dumps(out, allow_nan=False, separators=(",", ":")) + "\n"
+        self._file.write(line)
+        self._file.flush()
+        if self.fsync:
+            os.fsync(self._file.fileno())
+        self._seq += 1
+
+    def event(self, event: str, **fields: Any) -> None:
+        """Write ``{"event": event, **fields}``."""
+        self.write({"event": event, **fields})
+
+    def close(self) -> None:
+        """Close the file (idempotent)."""
+        if not self._file.closed:
+            self._file.flush()
+            self._file.close()
+
+    def __enter__(self) -> RunLog:
+        self.event("start", path=str(self.path))
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        try:
+            if not self.closed:
+                if exc_type is None:
+                    self.event("end", outcome="ok")
+                else:
+                    outcome = "error" if issubclass(exc_type, Exception) else "interrupted"
+                    self.event(
+                        "end", outcome=outcome, error_type=exc_type.__name__, message=str(exc)
+                    )
+        finally:
+            self.close()
+        return False
+
+
+def _iter_lines(path: Path) -> Iterator[tuple[int, str]]:
+    with open(path, encoding="utf-8") as f:
+        yield from enumerate(f, start=1)
+
+
+def read_run_log(path: str | os.PathLike, *, strict: bool = False) -> list[dict[str, Any]]:
+    """Read the records of a run log written by :class:`RunLog`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The log file.
+    strict : bool
+        When False (default) a truncated last line - a record cut off by a crash - is
+        dropped; when True it raises like any other bad line.
+
+    Returns
+    -------
+    list of dict
+        The records, in order.
+
+    Raises
+    ------
+    ConfigurationError
+        When a line (other than a cut-off last one) is not a JSON object.
+    """
+    path = Path(path)
+    records: list[dict[str, Any]] = []
+    bad: tuple[int, str, Exception] | None = None
+    for number, line in _iter_lines(path):
+        if bad is not None:  # a bad line followed by more lines is corruption, not a crash
+            raise ConfigurationError(f"{path}:{bad[0]}: not a JSON record: {bad[2]}") from bad[2]
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+            if not isinstance(record, dict):
+                raise ValueError(f"expected an object, got {type(record).__name__}")
+        except ValueError as err:
+            bad = (number, line, err)
+            continue
+        records.append(record)
+    if bad is not None:
+        complete = bad[1].endswith("\n")
+        if strict or complete:
+            raise ConfigurationError(f"{path}:{bad[0]}: not a JSON record: {bad[2]}") from bad[2]
+    return records
