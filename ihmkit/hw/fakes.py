@@ -1,0 +1,640 @@
+"""Fast in-memory fakes of the hardware interfaces, for tests and simulation.
+
+Each fake implements its protocol of :mod:`ihmkit.hw.interfaces` exactly, in SI units,
+and can be told to fail through its :attr:`faults` (a
+:class:`~ihmkit.hw._faults.FaultInjector`) or the shortcut methods:
+
+* ``fail_next(n, exc=CommTimeoutError)`` - the next ``n`` operations raise (dropped
+  replies); ``corrupt_next(n)`` - they raise :class:`~ihmkit.errors.ChecksumError`;
+* ``disconnect()`` / ``reconnect()`` - :class:`~ihmkit.errors.DisconnectedError` on
+  every call in between;
+* :meth:`FakeServoBus.set_hardware_error` - a servo's Hardware Error Status bit, raising
+  :class:`~ihmkit.errors.ServoHardwareError` until :meth:`FakeServoBus.reboot`;
+* :meth:`FakePoseSource.go_stale` - the camera stops updating.
+
+A fault is raised before any state is touched: a failed read never returns a value and
+a failed write changes nothing. Once the fault clears the same object works again.
+
+Time: the fakes move only when told to, by :meth:`step` (``dt`` in s) or, when built
+with a ``clock``, lazily up to ``clock()`` at each call. Use one or the other, not both.
+:class:`ihmkit.hw.sim.SimulatedHand` steps them together with a plant.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ihmkit._validation import check_scalar
+from ihmkit.errors import (
+    CommTimeoutError,
+    ConfigurationError,
+    SafetyLimitError,
+    ServoHardwareError,
+    StaleFeedbackError,
+)
+from ihmkit.hw._faults import FaultInjector
+from ihmkit.hw.interfaces import Clock, OperatingMode, StampedPose
+from ihmkit.state import Finger, Friction, Pose2D
+
+__all__ = [
+    "FakeMotor",
+    "FakeServoBus",
+    "FakeFrictionBoard",
+    "FakeGripper",
+    "FakePoseSource",
+]
+
+_POSITION_MODES = (
+    OperatingMode.POSITION,
+    OperatingMode.EXTENDED_POSITION,
+    OperatingMode.CURRENT_BASED_POSITION,
+)
+_CURRENT_SPAN = 0.1  # rad of position error at which a position loop saturates its current
+
+
+@dataclass(frozen=True, slots=True)
+class FakeMotor:
+    """Configuration of one fake servo.
+
+    Parameters
+    ----------
+    name : str
+        The motor's name on the bus (``"left"``).
+    id : int
+        Its bus id (used in error messages).
+    min_position, max_position : float
+        Position limits, rad; goals outside raise :class:`SafetyLimitError`.
+    max_velocity : float
+        Speed limit, rad/s (XM430-W350 no-load speed is about 4.8 rad/s).
+    max_current : float
+        Current limit, A.
+    time_constant : float
+        First-order time constant of the position loop, s.
+    position : float
+        Initial position, rad.
+    """
+
+    name: str
+    id: int
+    min_position: float = -math.pi
+    max_position: float = math.pi
+    max_velocity: float = 4.8
+    max_current: float = 3.2
+    time_constant: float = 0.05
+    position: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ConfigurationError(f"FakeMotor.name must be a non-empty str, got {self.name!r}")
+        if isinstance(self.id, bool) or not isinstance(self.id, int) or not 0 <= self.id <= 252:
+            raise ConfigurationError(f"FakeMotor.id must be an int in [0, 252], got {self.id!r}")
+        for field_name in ("min_position", "max_position", "position"):
+            value = check_scalar(f"FakeMotor.{field_name}", getattr(self, field_name))
+            object.__setattr__(self, field_name, value)
+        for field_name in ("max_velocity", "max_current", "time_constant"):
+            value = check_scalar(
+                f"FakeMotor.{field_name}", getattr(self, field_name), positive=True
+            )
+            object.__setattr__(self, field_name, value)
+        if not self.min_position < self.max_position:
+            raise ConfigurationError(
+                f"motor {self.name!r}: min_position must be < max_position, "
+                f"got {self.min_position} >= {self.max_position}"
+            )
+        if not self.min_position <= self.position <= self.max_position:
+            raise ConfigurationError(
+                f"motor {self.name!r}: initial position {self.position} outside its limits"
+            )
+
+
+class _Servo:
+    """Mutable state of one fake servo (private; plain floats for speed)."""
+
+    __slots__ = (
+        "cfg",
+        "position",
+        "velocity",
+        "current",
+        "goal_position",
+        "goal_velocity",
+        "goal_current",
+        "mode",
+        "torque",
+        "error_code",
+    )
+
+    def __init__(self, cfg: FakeMotor) -> None:
+        self.cfg = cfg
+        self.position = cfg.position
+        self.velocity = 0.0
+        self.current = 0.0
+        self.goal_position = cfg.position
+        self.goal_velocity = 0.0
+        self.goal_current = cfg.max_current
+        self.mode = OperatingMode.CURRENT_BASED_POSITION
+        self.torque = False
+        self.error_code = 0
+
+    def step(self, dt: float) -> None:
+        cfg = self.cfg
+        if not self.torque or self.error_code:
+            self.velocity = 0.0
+            self.current = 0.0
+            return
+        vmax = cfg.max_velocity
+        mode = self.mode
+        if mode in _POSITION_MODES:
+            target = self.goal_position
+            error = target - self.position
+            new = target - error * math.exp(-dt / cfg.time_constant)
+            move = max(-vmax * dt, min(vmax * dt, new - self.position))
+            limit = (
+                self.goal_current
+                if mode is OperatingMode.CURRENT_BASED_POSITION
+                else (cfg.max_current)
+            )
+            self.current = limit * max(-1.0, min(1.0, error / _CURRENT_SPAN))
+        elif mode is OperatingMode.VELOCITY:
+            move = self.goal_velocity * dt
+            self.current = cfg.max_current * self.goal_velocity / vmax
+        elif mode is OperatingMode.CURRENT:
+            move = vmax * (self.goal_current / cfg.max_current) * dt
+            self.current = self.goal_current
+        else:  # PWM: no goal PWM in the interface, so the motor idles
+            move = 0.0
+            self.current = 0.0
+        new = min(cfg.max_position, max(cfg.min_position, self.position + move))
+        self.velocity = (new - self.position) / dt
+        self.position = new
+
+
+class _Faulty:
+    """Fault-injection shortcuts shared by every fake (each has a ``faults`` injector)."""
+
+    faults: FaultInjector
+
+    def fail_next(self, n: int = 1, exc=CommTimeoutError, *, on: str = "any", target=None):
+        """Make the next ``n`` operations raise ``exc`` (default: a dropped reply).
+
+        ``on`` is ``"any"``, ``"read"`` or ``"write"``; ``target`` limits the fault to
+        operations involving that motor (or finger, ``"left"``/``"right"``).
+        """
+        self.faults.fail_next(n, exc, on=on, target=target)
+
+    def corrupt_next(self, n: int = 1, *, on: str = "any", target=None) -> None:
+        """Make the next ``n`` replies arrive corrupt (:class:`ChecksumError`)."""
+        self.faults.corrupt_next(n, on=on, target=target)
+
+    def disconnect(self) -> None:
+        """Unplug: every call raises :class:`DisconnectedError` until :meth:`reconnect`."""
+        self.faults.disconnected = True
+
+    def reconnect(self) -> None:
+        """Plug back in (state kept, as after a short USB glitch)."""
+        self.faults.disconnected = False
+
+    def close(self) -> None:
+        """Close the device (idempotent); later calls raise :class:`DisconnectedError`."""
+        self.faults.closed = True
+
+
+class _Clocked(_Faulty):
+    """Lazy time keeping: advance to ``clock()`` at each call when a clock is given."""
+
+    def __init__(self, clock: Clock | None) -> None:
+        self.clock = clock
+        self._t = None if clock is None else float(clock())
+
+    def _sync(self) -> None:
+        if self.clock is None:
+            return
+        now = float(self.clock())
+        if self._t is not None and now > self._t:
+            self._advance(now - self._t)
+        self._t = now
+
+    def step(self, dt: float) -> None:
+        """Advance the simulated device by ``dt`` seconds."""
+        dt = check_scalar("dt", dt, nonnegative=True)
+        if dt > 0.0:
+            self._advance(dt)
+
+    def _advance(self, dt: float) -> None:  # pragma: no cover - every fake overrides it
+        raise NotImplementedError
+
+
+class FakeServoBus(_Clocked):
+    """An in-memory :class:`~ihmkit.hw.interfaces.ServoBus` of named servos.
+
+    Servos start torqued off in current-based position mode (current-limited position
+    control, the fingers' default) with the goal current at the current limit. Position
+    modes follow a first-order lag capped at the speed limit; velocity and current
+    modes integrate (a free finger, no load); every mode stops at the position limits.
+    Mode changes are accepted with torque on (a real driver turns torque off around
+    the EEPROM write and restores it).
+
+    Parameters
+    ----------
+    motors : iterable of FakeMotor
+        The servos, with unique names and ids.
+    clock : callable, optional
+        When given, motion advances lazily to ``clock()`` at each call; otherwise call
+        :meth:`step`.
+    position_noise : float
+        Standard deviation of read position noise, rad (0: exact reads).
+    seed : int, optional
+        Seed of the noise generator.
+    """
+
+    def __init__(
+        self,
+        motors: Iterable[FakeMotor],
+        *,
+        clock: Clock | None = None,
+        position_noise: float = 0.0,
+        seed: int | None = None,
+    ) -> None:
+        motors = list(motors)
+        if not motors:
+            raise ConfigurationError("FakeServoBus needs at least one motor")
+        for m in motors:
+            if not isinstance(m, FakeMotor):
+                raise ConfigurationError(f"motors must be FakeMotor instances, got {m!r}")
+        names = [m.name for m in motors]
+        ids = [m.id for m in motors]
+        if len(set(names)) != len(names) or len(set(ids)) != len(ids):
+            raise ConfigurationError(f"motor names and ids must be unique, got {names} / {ids}")
+        super().__init__(clock)
+        self._servos = {m.name: _Servo(m) for m in motors}
+        self._names = tuple(names)
+        self.position_noise = check_scalar("position_noise", position_noise, nonnegative=True)
+        self._rng = np.random.default_rng(seed)
+        self.faults = FaultInjector("FakeServoBus", {m.name: m.id for m in motors})
+
+    # ---- protocol -----------------------------------------------------------------
+    @property
+    def motor_names(self) -> tuple[str, ...]:
+        return self._names
+
+    def _select(self, names: Sequence[str] | None) -> tuple[str, ...]:
+        if names is None:
+            return self._names
+        if isinstance(names, str):
+            raise ConfigurationError(f"names must be a sequence of names, got the str {names!r}")
+        out = tuple(names)
+        unknown = [n for n in out if n not in self._servos]
+        if unknown:
+            raise ConfigurationError(f"unknown motors {unknown}; the bus has {list(self._names)}")
+        return out
+
+    def _begin(self, op: str, kind: str, names: Sequence[str]) -> None:
+        self.faults.check(op, kind, names)
+        self._sync()
+        bad = [n for n in names if self._servos[n].error_code]
+        if bad:
+            ids = tuple(self._servos[n].cfg.id for n in bad)
+            codes = {n: self._servos[n].error_code for n in bad}
+            self.faults._count(bad)
+            raise ServoHardwareError(
+                f"FakeServoBus: {op}: hardware error status on {bad} (ids {list(ids)}): {codes}",
+                ids=ids,
+                code=self._servos[bad[0]].error_code,
+            )
+
+    def read_positions(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        sel = self._select(names)
+        self._begin("read_positions", "read", sel)
+        out = {n: self._servos[n].position for n in sel}
+        if self.position_noise > 0.0:
+            noise = self._rng.normal(0.0, self.position_noise, len(sel))
+            out = {n: v + float(e) for (n, v), e in zip(out.items(), noise, strict=True)}
+        return out
+
+    def read_velocities(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        sel = self._select(names)
+        self._begin("read_velocities", "read", sel)
+        return {n: self._servos[n].velocity for n in sel}
+
+    def read_currents(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        sel = self._select(names)
+        self._begin("read_currents", "read", sel)
+        return {n: self._servos[n].current for n in sel}
+
+    def _checked_goals(self, goals: Mapping[str, float], what: str, limits) -> dict[str, float]:
+        sel = self._select(list(goals))
+        out = {}
+        for n in sel:
+            value = check_scalar(f"{what}[{n!r}]", goals[n])
+            lo, hi = limits(self._servos[n].cfg)
+            if not lo <= value <= hi:
+                raise SafetyLimitError(
+                    f"{what} {value!r} for motor {n!r} (id {self._servos[n].cfg.id}) "
+                    f"outside [{lo}, {hi}]"
+                )
+            out[n] = value
+        return out
+
+    def write_goal_positions(self, goals: Mapping[str, float]) -> None:
+        checked = self._checked_goals(
+            goals, "goal position", lambda c: (c.min_position, c.max_position)
+        )
+        self._begin("write_goal_positions", "write", tuple(checked))
+        for n, v in checked.items():
+            self._servos[n].goal_position = v
+
+    def write_goal_velocities(self, goals: Mapping[str, float]) -> None:
+        checked = self._checked_goals(
+            goals, "goal velocity", lambda c: (-c.max_velocity, c.max_velocity)
+        )
+        self._begin("write_goal_velocities", "write", tuple(checked))
+        for n, v in checked.items():
+            self._servos[n].goal_velocity = v
+
+    def write_goal_currents(self, goals: Mapping[str, float]) -> None:
+        checked = self._checked_goals(
+            goals, "goal current", lambda c: (-c.max_current, c.max_current)
+        )
+        self._begin("write_goal_currents", "write", tuple(checked))
+        for n, v in checked.items():
+            self._servos[n].goal_current = v
+
+    def set_operating_mode(self, name: str, mode: OperatingMode) -> None:
+        (name,) = self._select([name])
+        if not isinstance(mode, OperatingMode):
+            raise ConfigurationError(f"mode must be an OperatingMode, got {mode!r}")
+        self._begin("set_operating_mode", "write", (name,))
+        servo = self._servos[name]
+        if mode is not servo.mode and mode in _POSITION_MODES:
+            servo.goal_position = servo.position  # a real mode switch resets the goal
+        servo.mode = mode
+
+    def set_torque(self, enabled: bool, names: Sequence[str] | None = None) -> None:
+        sel = self._select(names)
+        if enabled:
+            self._begin("set_torque", "write", sel)
+        else:  # torque off is allowed on a servo in hardware error: only comm faults stop it
+            self.faults.check("set_torque", "write", sel)
+            self._sync()
+        for n in sel:
+            self._servos[n].torque = bool(enabled)
+
+    # ---- simulation and fault control ---------------------------------------------
+    def _advance(self, dt: float) -> None:
+        for servo in self._servos.values():
+            servo.step(dt)
+
+    def set_hardware_error(self, name: str, code: int = 0x20) -> None:
+        """Raise a Hardware Error Status bit on ``name`` (default 0x20, overload).
+
+        The servo drops torque; every later call involving it raises
+        :class:`ServoHardwareError` (torque off excepted) until :meth:`reboot`.
+        """
+        (name,) = self._select([name])
+        if isinstance(code, bool) or not isinstance(code, int) or not 0 < code < 256:
+            raise ConfigurationError(f"code must be an int in [1, 255], got {code!r}")
+        servo = self._servos[name]
+        servo.error_code = code
+        servo.torque = False
+
+    def reboot(self, name: str) -> None:
+        """Reboot one servo: clear its hardware error; it comes back torqued off.
+
+        Mode and limits survive (they live in EEPROM); the goal resets to the present
+        position. Raises like any other call while the bus is disconnected.
+        """
+        (name,) = self._select([name])
+        self.faults.check("reboot", "write", (name,))
+        servo = self._servos[name]
+        servo.error_code = 0
+        servo.torque = False
+        servo.goal_position = servo.position
+
+    def clear_faults(self) -> None:
+        """Drop pending comm faults, reconnect and clear every hardware error."""
+        self.faults.clear()
+        for servo in self._servos.values():
+            servo.error_code = 0
+
+    def set_present_positions(self, positions: Mapping[str, float]) -> None:
+        """Move servos from outside (a plant's contact, a hand pushing a finger), rad."""
+        for n in self._select(list(positions)):
+            self._servos[n].position = check_scalar(f"positions[{n!r}]", positions[n])
+
+    def true_state(self, name: str) -> dict[str, object]:
+        """Ground truth of one servo (for tests and plants): bypasses every fault."""
+        s = self._servos[self._select([name])[0]]
+        return {
+            "position": s.position,
+            "velocity": s.velocity,
+            "current": s.current,
+            "goal_position": s.goal_position,
+            "goal_velocity": s.goal_velocity,
+            "goal_current": s.goal_current,
+            "mode": s.mode,
+            "torque": s.torque,
+            "error_code": s.error_code,
+        }
+
+    def motor(self, name: str) -> FakeMotor:
+        """The configuration of ``name``."""
+        return self._servos[self._select([name])[0]].cfg
+
+
+class FakeFrictionBoard(_Clocked):
+    """An in-memory :class:`~ihmkit.hw.interfaces.FrictionBoard`.
+
+    :meth:`set_friction` blocks for ``switch_delay`` through the injected ``sleep``
+    (in simulation, :meth:`ihmkit.hw.sim.SimClock.sleep`, so the world moves meanwhile)
+    and returns once the surface has switched, as the real board confirms it.
+
+    Parameters
+    ----------
+    sleep : callable
+        Sleep used while a surface moves (``time.sleep`` or a simulated clock's).
+    switch_delay : float
+        Time a surface takes to switch, s (about 0.5 s on the lab's hand).
+    initial : mapping of Finger to Friction, optional
+        Starting surfaces; both high by default.
+    """
+
+    def __init__(
+        self,
+        sleep,
+        *,
+        switch_delay: float = 0.5,
+        initial: Mapping[Finger, Friction] | None = None,
+    ) -> None:
+        super().__init__(None)
+        self.sleep = sleep
+        self.switch_delay = check_scalar("switch_delay", switch_delay, nonnegative=True)
+        self._state = {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.HIGH}
+        for finger, friction in (initial or {}).items():
+            self._state[Finger(finger)] = Friction(friction)
+        self.faults = FaultInjector("FakeFrictionBoard")
+        self.switches = 0
+
+    def set_friction(self, finger: Finger, friction: Friction) -> None:
+        try:
+            finger, friction = Finger(finger), Friction(friction)
+        except ValueError as err:
+            raise ConfigurationError(f"bad finger/friction {finger!r}/{friction!r}") from err
+        self.faults.check("set_friction", "write", (finger.value,))
+        if self._state[finger] is not friction:
+            if self.switch_delay > 0.0:
+                self.sleep(self.switch_delay)
+            self.faults.check("set_friction confirm", "read", (finger.value,))
+            self._state[finger] = friction
+            self.switches += 1
+
+    def read_friction(self) -> dict[Finger, Friction]:
+        self.faults.check("read_friction", "read", ("left", "right"))
+        return dict(self._state)
+
+    def true_friction(self) -> dict[Finger, Friction]:
+        """Ground truth, bypassing faults (for plants and tests)."""
+        return dict(self._state)
+
+    def _advance(self, dt: float) -> None:
+        pass
+
+
+class FakeGripper(_Clocked):
+    """An in-memory :class:`~ihmkit.hw.interfaces.GripperBoard`: rate-limited separation.
+
+    Parameters
+    ----------
+    separation : float
+        Initial finger separation, m.
+    limits : tuple of float
+        ``(min, max)`` separation, m; commands outside raise :class:`SafetyLimitError`.
+    max_rate : float
+        Largest separation rate, m/s.
+    clock : callable, optional
+        Lazy time keeping (see the module docstring).
+    """
+
+    def __init__(
+        self,
+        separation: float = 0.05,
+        *,
+        limits: tuple[float, float] = (0.0, 0.1),
+        max_rate: float = 0.02,
+        clock: Clock | None = None,
+    ) -> None:
+        super().__init__(clock)
+        lo, hi = (check_scalar("limits[0]", limits[0]), check_scalar("limits[1]", limits[1]))
+        if not lo < hi:
+            raise ConfigurationError(f"limits must satisfy min < max, got {limits!r}")
+        self.limits = (lo, hi)
+        self.max_rate = check_scalar("max_rate", max_rate, positive=True)
+        sep = check_scalar("separation", separation)
+        if not lo <= sep <= hi:
+            raise ConfigurationError(f"separation {sep} outside limits {self.limits}")
+        self._sep = self._goal = sep
+        self._rate = 0.0
+        self.faults = FaultInjector("FakeGripper")
+
+    def command_separation(self, separation: float) -> None:
+        sep = check_scalar("separation", separation)
+        lo, hi = self.limits
+        if not lo <= sep <= hi:
+            raise SafetyLimitError(f"separation {sep} m outside [{lo}, {hi}] m")
+        self.faults.check("command_separation", "write")
+        self._sync()
+        self._goal = sep
+
+    def read_separation(self) -> tuple[float, float]:
+        self.faults.check("read_separation", "read")
+        self._sync()
+        return self._sep, self._rate
+
+    def _advance(self, dt: float) -> None:
+        move = max(-self.max_rate * dt, min(self.max_rate * dt, self._goal - self._sep))
+        self._sep += move
+        self._rate = move / dt
+
+    @property
+    def true_separation(self) -> float:
+        """Ground truth, m, bypassing faults."""
+        return self._sep
+
+
+class FakePoseSource(_Faulty):
+    """An in-memory :class:`~ihmkit.hw.interfaces.PoseSource`: poses pushed in, stamped.
+
+    A plant or a test calls :meth:`push`; :meth:`latest` returns the newest pose, or
+    raises :class:`StaleFeedbackError` when there is none or it is older than
+    ``max_age``. :meth:`go_stale` makes the camera stop updating (pushes are dropped)
+    until :meth:`resume`.
+
+    Parameters
+    ----------
+    clock : callable
+        Time source for stamps and ages, s.
+    noise : array_like, shape (3,), optional
+        Standard deviations of ``(x, y, theta)`` noise added to each pushed pose (m, m,
+        rad), drawn from ``numpy.random.default_rng(seed)``.
+    seed : int, optional
+        Noise seed.
+    max_age : float, optional
+        Default staleness bound for :meth:`latest`, s.
+    """
+
+    def __init__(
+        self,
+        clock: Clock,
+        *,
+        noise=(0.0, 0.0, 0.0),
+        seed: int | None = None,
+        max_age: float | None = None,
+    ) -> None:
+        self.clock = clock
+        self.noise = np.asarray(noise, dtype=np.float64)
+        if (
+            self.noise.shape != (3,)
+            or not np.all(np.isfinite(self.noise))
+            or np.any(self.noise < 0)
+        ):
+            raise ConfigurationError(f"noise must be 3 finite std devs >= 0, got {noise!r}")
+        self._rng = np.random.default_rng(seed)
+        self.max_age = None if max_age is None else check_scalar("max_age", max_age, positive=True)
+        self._latest: StampedPose | None = None
+        self.stale = False
+        self.faults = FaultInjector("FakePoseSource")
+
+    def push(self, pose: Pose2D, stamp: float | None = None) -> None:
+        """Offer a new observation (dropped while :attr:`stale`)."""
+        if not isinstance(pose, Pose2D):
+            raise ConfigurationError(f"pose must be a Pose2D, got {pose!r}")
+        if self.stale:
+            return
+        stamp = float(self.clock()) if stamp is None else check_scalar("stamp", stamp)
+        if np.any(self.noise > 0):
+            dx, dy, dt = self._rng.normal(0.0, 1.0, 3) * self.noise
+            pose = Pose2D(pose.x + dx, pose.y + dy, pose.theta + dt)
+        self._latest = StampedPose(pose, stamp)
+
+    def latest(self, max_age: float | None = None) -> StampedPose:
+        self.faults.check("latest", "read")
+        if self._latest is None:
+            raise StaleFeedbackError("FakePoseSource: no pose observed yet")
+        bound = self.max_age if max_age is None else max_age
+        if bound is not None:
+            age = float(self.clock()) - self._latest.stamp
+            if age > bound:
+                raise StaleFeedbackError(
+                    f"FakePoseSource: latest pose is {age:.3f} s old, limit {bound:.3f} s"
+                )
+        return self._latest
+
+    def go_stale(self) -> None:
+        """Stop updating: later pushes are dropped until :meth:`resume`."""
+        self.stale = True
+
+    def resume(self) -> None:
+        """Start updating again."""
+        self.stale = False

@@ -1,0 +1,341 @@
+"""The in-memory fakes: protocol conformance, motion, limits and every injected fault."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ihmkit.errors import (
+    ChecksumError,
+    CommTimeoutError,
+    CommunicationError,
+    ConfigurationError,
+    DisconnectedError,
+    SafetyLimitError,
+    ServoHardwareError,
+    StaleFeedbackError,
+)
+from ihmkit.hw.fakes import FakeFrictionBoard, FakeGripper, FakeMotor, FakePoseSource, FakeServoBus
+from ihmkit.hw.interfaces import (
+    FrictionBoard,
+    GripperBoard,
+    OperatingMode,
+    PoseSource,
+    ServoBus,
+)
+from ihmkit.state import Finger, Friction, Pose2D
+
+
+class ManualClock:
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+    def sleep(self, dt: float) -> None:
+        self.t += dt
+
+
+@pytest.fixture
+def two_servo_bus():
+    return FakeServoBus(
+        [
+            FakeMotor("left", 20, min_position=-1.0, max_position=2.5),
+            FakeMotor("right", 21, min_position=-1.0, max_position=2.5),
+        ]
+    )
+
+
+READS = ("read_positions", "read_velocities", "read_currents")
+
+
+def test_fakes_implement_the_protocols():
+    clock = ManualClock()
+    assert isinstance(FakeServoBus([FakeMotor("a", 1)]), ServoBus)
+    assert isinstance(FakeFrictionBoard(clock.sleep), FrictionBoard)
+    assert isinstance(FakeGripper(), GripperBoard)
+    assert isinstance(FakePoseSource(clock), PoseSource)
+
+
+def test_motor_config_is_validated():
+    with pytest.raises(ConfigurationError, match="min_position"):
+        FakeMotor("a", 1, min_position=1.0, max_position=0.0)
+    with pytest.raises(ConfigurationError, match="id"):
+        FakeMotor("a", 300)
+    with pytest.raises(ConfigurationError, match="unique"):
+        FakeServoBus([FakeMotor("a", 1), FakeMotor("a", 2)])
+
+
+def test_position_mode_reaches_goal_within_speed_limit(two_servo_bus):
+    bus = two_servo_bus
+    bus.set_torque(True)
+    bus.write_goal_positions({"left": 1.0, "right": -0.5})
+    dt = 0.01
+    for _ in range(10):
+        before = bus.read_positions()
+        bus.step(dt)
+        after = bus.read_positions()
+        for n in bus.motor_names:
+            assert abs(after[n] - before[n]) <= bus.motor(n).max_velocity * dt + 1e-12
+    for _ in range(200):
+        bus.step(dt)
+    pos = bus.read_positions()
+    assert pos["left"] == pytest.approx(1.0, abs=1e-6)
+    assert pos["right"] == pytest.approx(-0.5, abs=1e-6)
+    assert bus.read_velocities()["left"] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_torque_off_servo_does_not_move(two_servo_bus):
+    bus = two_servo_bus
+    bus.write_goal_positions({"left": 1.0})
+    bus.step(1.0)
+    assert bus.read_positions()["left"] == 0.0
+    assert bus.read_currents()["left"] == 0.0
+
+
+def test_velocity_and_current_modes_integrate_and_stop_at_limits(two_servo_bus):
+    bus = two_servo_bus
+    bus.set_operating_mode("left", OperatingMode.VELOCITY)
+    bus.set_operating_mode("right", OperatingMode.CURRENT)
+    bus.write_goal_velocities({"left": 1.0})
+    bus.write_goal_currents({"right": -0.8})
+    bus.set_torque(True)
+    bus.step(0.5)
+    pos = bus.read_positions()
+    assert pos["left"] == pytest.approx(0.5)
+    assert pos["right"] == pytest.approx(-0.25 * 4.8 * 0.5)
+    assert bus.read_currents()["right"] == pytest.approx(-0.8)
+    bus.step(10.0)
+    pos = bus.read_positions()
+    assert pos == {"left": 2.5, "right": -1.0}
+
+
+def test_lazy_clock_advances_motion():
+    clock = ManualClock()
+    bus = FakeServoBus([FakeMotor("a", 1, time_constant=0.01)], clock=clock)
+    bus.set_torque(True)
+    bus.write_goal_positions({"a": 0.3})
+    clock.sleep(1.0)
+    assert bus.read_positions()["a"] == pytest.approx(0.3, abs=1e-9)
+
+
+def test_limits_are_enforced_before_anything_is_written(two_servo_bus):
+    bus = two_servo_bus
+    with pytest.raises(SafetyLimitError, match="right"):
+        bus.write_goal_positions({"left": 0.5, "right": 3.0})
+    assert bus.true_state("left")["goal_position"] == 0.0  # all or nothing
+    with pytest.raises(SafetyLimitError):
+        bus.write_goal_currents({"left": 10.0})
+    with pytest.raises(SafetyLimitError):
+        bus.write_goal_velocities({"left": -100.0})
+    with pytest.raises(ConfigurationError, match="unknown"):
+        bus.read_positions(["thumb"])
+    with pytest.raises(ConfigurationError):
+        bus.write_goal_positions({"left": math.nan})
+
+
+@pytest.mark.parametrize("read", READS)
+@pytest.mark.parametrize(
+    ("inject", "error"),
+    [
+        (lambda b: b.fail_next(1), CommTimeoutError),
+        (lambda b: b.corrupt_next(1), ChecksumError),
+    ],
+    ids=["drop", "corrupt"],
+)
+def test_failed_read_raises_and_bus_recovers(two_servo_bus, read, inject, error):
+    bus = two_servo_bus
+    inject(bus)
+    result = "untouched"
+    with pytest.raises(error) as info:
+        result = getattr(bus, read)()
+    assert result == "untouched"  # a failed read never returns a value
+    assert set(info.value.ids) == {20, 21}
+    assert getattr(bus, read)() == getattr(bus, read)()  # the same object works again
+
+
+def test_drop_next_n_counts_and_targets(two_servo_bus):
+    bus = two_servo_bus
+    bus.fail_next(3, on="read", target="right")
+    bus.write_goal_positions({"right": 0.1})  # writes are not affected
+    bus.read_positions(["left"])  # other motors are not affected
+    for _ in range(3):
+        with pytest.raises(CommTimeoutError):
+            bus.read_positions()
+    assert bus.faults.error_counts == {"left": 3, "right": 3}
+    assert bus.read_positions() == {"left": 0.0, "right": 0.0}
+
+
+def test_failed_write_changes_nothing(two_servo_bus):
+    bus = two_servo_bus
+    bus.fail_next(1, on="write")
+    with pytest.raises(CommTimeoutError):
+        bus.write_goal_positions({"left": 1.0})
+    assert bus.true_state("left")["goal_position"] == 0.0
+    bus.write_goal_positions({"left": 1.0})
+    assert bus.true_state("left")["goal_position"] == 1.0
+
+
+def test_custom_exception_instance_is_raised(two_servo_bus):
+    bus = two_servo_bus
+    bus.fail_next(1, exc=OSError("read failed"))
+    with pytest.raises(OSError, match="read failed"):
+        bus.read_positions()
+    with pytest.raises(ConfigurationError):
+        bus.fail_next(0)
+
+
+def test_hardware_error_until_reboot(two_servo_bus):
+    bus = two_servo_bus
+    bus.set_torque(True)
+    bus.set_hardware_error("left", code=0x04)
+    assert bus.true_state("left")["torque"] is False
+    for read in READS:
+        with pytest.raises(ServoHardwareError) as info:
+            getattr(bus, read)()
+        assert info.value.ids == (20,)
+        assert info.value.code == 0x04
+    assert bus.read_positions(["right"]) == {"right": 0.0}  # the other servo is fine
+    with pytest.raises(ServoHardwareError):
+        bus.set_torque(True, ["left"])
+    bus.set_torque(False, ["left"])  # torque off is still accepted
+    bus.reboot("left")
+    assert bus.read_positions()["left"] == 0.0
+    assert bus.true_state("left")["torque"] is False
+    assert bus.true_state("left")["mode"] is OperatingMode.CURRENT_BASED_POSITION
+
+
+def test_disconnect_until_reconnect(two_servo_bus):
+    bus = two_servo_bus
+    bus.disconnect()
+    for call in (
+        lambda: bus.read_positions(),
+        lambda: bus.write_goal_positions({"left": 0.1}),
+        lambda: bus.set_torque(False),
+        lambda: bus.set_operating_mode("left", OperatingMode.POSITION),
+    ):
+        with pytest.raises(DisconnectedError):
+            call()
+    bus.reconnect()
+    assert bus.read_positions() == {"left": 0.0, "right": 0.0}
+
+
+def test_close_is_idempotent_and_final(two_servo_bus):
+    bus = two_servo_bus
+    bus.close()
+    bus.close()
+    with pytest.raises(DisconnectedError, match="close"):
+        bus.read_positions()
+
+
+def test_position_noise_is_seeded():
+    def reads(seed):
+        bus = FakeServoBus([FakeMotor("a", 1)], position_noise=0.01, seed=seed)
+        return [bus.read_positions()["a"] for _ in range(5)]
+
+    assert reads(3) == reads(3)
+    assert reads(3) != reads(4)
+    assert np.std(reads(3)) > 0.0
+
+
+def test_friction_board_switch_takes_simulated_time():
+    clock = ManualClock()
+    board = FakeFrictionBoard(clock.sleep, switch_delay=0.5)
+    assert board.read_friction() == {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.HIGH}
+    board.set_friction(Finger.LEFT, Friction.LOW)
+    assert clock() == pytest.approx(0.5)
+    board.set_friction(Finger.LEFT, Friction.LOW)  # already there: no wait
+    assert clock() == pytest.approx(0.5)
+    assert board.read_friction()[Finger.LEFT] is Friction.LOW
+
+
+@pytest.mark.parametrize(
+    ("inject", "error"),
+    [
+        (lambda b: b.fail_next(1), CommTimeoutError),
+        (lambda b: b.corrupt_next(1), ChecksumError),
+        (lambda b: b.disconnect(), DisconnectedError),
+    ],
+    ids=["drop", "corrupt", "disconnect"],
+)
+def test_friction_board_faults(inject, error):
+    clock = ManualClock()
+    board = FakeFrictionBoard(clock.sleep)
+    inject(board)
+    with pytest.raises(error):
+        board.set_friction(Finger.RIGHT, Friction.LOW)
+    assert board.true_friction()[Finger.RIGHT] is Friction.HIGH
+    board.reconnect()
+    board.set_friction(Finger.RIGHT, Friction.LOW)
+    assert board.read_friction()[Finger.RIGHT] is Friction.LOW
+
+
+def test_friction_board_unconfirmed_switch_is_an_error():
+    clock = ManualClock()
+    board = FakeFrictionBoard(clock.sleep)
+    board.fail_next(1, on="read")  # the confirmation is lost
+    with pytest.raises(CommTimeoutError):
+        board.set_friction(Finger.LEFT, Friction.LOW)
+    assert board.true_friction()[Finger.LEFT] is Friction.HIGH
+
+
+def test_gripper_rate_limit_and_limits():
+    grip = FakeGripper(0.05, limits=(0.01, 0.08), max_rate=0.02)
+    grip.command_separation(0.07)
+    grip.step(0.5)
+    sep, rate = grip.read_separation()
+    assert sep == pytest.approx(0.06)
+    assert rate == pytest.approx(0.02)
+    grip.step(1.0)
+    grip.step(0.01)
+    assert grip.read_separation() == pytest.approx((0.07, 0.0))
+    with pytest.raises(SafetyLimitError):
+        grip.command_separation(0.09)
+    grip.fail_next(1)
+    with pytest.raises(CommunicationError):
+        grip.read_separation()
+    assert grip.read_separation()[0] == pytest.approx(0.07)
+
+
+def test_pose_source_staleness_and_noise():
+    clock = ManualClock()
+    src = FakePoseSource(clock, max_age=0.1)
+    with pytest.raises(StaleFeedbackError, match="no pose"):
+        src.latest()
+    src.push(Pose2D(0.01, 0.08, 0.2))
+    clock.sleep(0.05)
+    got = src.latest()
+    assert got.pose == Pose2D(0.01, 0.08, 0.2)
+    assert got.stamp == 0.0
+    src.go_stale()
+    clock.sleep(0.06)
+    src.push(Pose2D(0.02, 0.08, 0.2))  # dropped: the camera stopped
+    with pytest.raises(StaleFeedbackError, match="old"):
+        src.latest()
+    assert src.latest(max_age=1.0).pose.x == 0.01
+    src.resume()
+    src.push(Pose2D(0.02, 0.08, 0.2))
+    assert src.latest().pose.x == 0.02
+
+    noisy = [FakePoseSource(clock, noise=(1e-3, 1e-3, 1e-2), seed=5) for _ in range(2)]
+    for s in noisy:
+        s.push(Pose2D(0.0, 0.0, 0.0))
+    assert noisy[0].latest().pose == noisy[1].latest().pose
+    assert noisy[0].latest().pose != Pose2D(0.0, 0.0, 0.0)
+
+
+def test_pose_source_faults():
+    clock = ManualClock()
+    src = FakePoseSource(clock)
+    src.push(Pose2D(0.0, 0.1, 0.0))
+    src.disconnect()
+    with pytest.raises(DisconnectedError):
+        src.latest()
+    src.reconnect()
+    src.fail_next(1)
+    with pytest.raises(CommTimeoutError):
+        src.latest()
+    assert src.latest().pose.y == 0.1
