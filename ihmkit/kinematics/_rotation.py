@@ -1,0 +1,156 @@
+"""The rotation transition of a VF grasp, both fingers high friction.
+
+The object is pinned at two corners: ``P1`` (the upper corner of the face on the
+left finger) and ``V`` (its contact corner on the right finger). As the fingers
+move, palm, left finger, object and right finger form a four-bar linkage and the
+object turns about both pins. A **clockwise** turn, in the lab's naming
+(REFERENCE.md section 1: for a square of side ``s``, ``d_L += s``, ``d_R -= s``,
+orientation +90 deg; the hand frame sees it as a positive turn), ends with the face
+above ``P1`` on the left finger and the face below ``V`` on the right one::
+
+    face k -> k - 1,   d_L += |P0 P1|,   d_R -= |V v[j-1]|,   alpha += exterior(P1)
+
+The counter-clockwise turn is its exact inverse. A turn is feasible when the
+polygon keeps the contact model (``v[j-1]`` becomes the new right contact; true for
+rectangles and regular polygons) and both end states are feasible with the object
+flat on the left finger. :func:`sweep_angles` gives the linkage's finger angles
+along the way (for simulation); the finger angles move monotonically between the
+two end states, so the sweep adds no limit of its own (the tests check this).
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+
+from ihmkit.errors import InfeasibleStateError
+from ihmkit.kinematics._closure import VFGrasp
+from ihmkit.state import Finger, FingerSpaceState
+
+__all__ = ["Turn", "rotate", "rotation_feasible", "sweep_angles", "sweep_feasible"]
+
+_SWEEP_SAMPLES = 17
+
+
+class Turn(enum.Enum):
+    """Direction of a rotation, in the lab's naming."""
+
+    CW = "cw"
+    CCW = "ccw"
+
+
+def _as_turn(value) -> Turn:
+    if isinstance(value, Turn):
+        return value
+    try:
+        return Turn(str(value).lower())
+    except ValueError as err:
+        raise InfeasibleStateError(f"direction must be 'cw' or 'ccw', got {value!r}") from err
+
+
+def rotate(grasp: VFGrasp, state: FingerSpaceState, direction) -> FingerSpaceState:
+    """The state after one rotation; raises :class:`InfeasibleStateError` if infeasible."""
+    turn = _as_turn(direction)
+    new = _rotated(grasp, state, turn)
+    reason = _rotation_violation(grasp, state, new, turn)
+    if reason is not None:
+        raise InfeasibleStateError(f"cannot rotate {turn.value} from {state}: {reason}")
+    return new
+
+
+def rotation_feasible(grasp: VFGrasp, state: FingerSpaceState, direction) -> bool:
+    """True when :func:`rotate` would succeed from ``state``."""
+    turn = _as_turn(direction)
+    new = _rotated(grasp, state, turn)
+    return _rotation_violation(grasp, state, new, turn) is None
+
+
+def _rotated(grasp: VFGrasp, state: FingerSpaceState, turn: Turn) -> FingerSpaceState | None:
+    f, n, k = grasp.faces, grasp.n_faces, grasp._face_index(state.face)
+    if turn is Turn.CW:
+        dl, dr, face = state.d_left + f.length[k], state.d_right - f.below_v[k], (k - 1) % n
+    else:
+        face = (k + 1) % n
+        dl, dr = state.d_left - f.length[face], state.d_right + f.above_v[k]
+    if dl <= 0.0 or dr <= 0.0:
+        return None
+    return FingerSpaceState(dl, dr, face)
+
+
+def _rotation_violation(grasp, state, new, turn) -> str | None:
+    f = grasp.faces
+    start_face = state.face if turn is Turn.CW else (state.face + 1) % grasp.n_faces
+    if not f.cw_consistent[start_face]:
+        return f"{grasp.polygon.name} does not keep its contact corners through this turn"
+    if new is None:
+        return "the turn moves a contact behind a finger joint"
+    for label, s in (("start", state), ("end", new)):
+        if not grasp.is_feasible(s, Finger.LEFT):
+            return f"the {label} state {s} is infeasible"
+    return None
+
+
+def sweep_angles(grasp: VFGrasp, d_left, d_right, face, fractions) -> tuple[np.ndarray, ...]:
+    """Finger angles of the four-bar linkage along a clockwise sweep.
+
+    Parameters
+    ----------
+    d_left, d_right, face : array_like
+        Start states (broadcast together), m.
+    fractions : array_like, shape (m,)
+        Fractions of the turn, 0 (start) to 1 (the next face flat on the left finger).
+
+    Returns
+    -------
+    theta_left, theta_right, closes : ndarray, shape (m, ...)
+        Angles in rad (NaN where the linkage does not close) and where it closes.
+    """
+    f, h = grasp.faces, grasp.hand
+    dl, dr, k = np.broadcast_arrays(
+        np.asarray(d_left, float), np.asarray(d_right, float), np.asarray(face)
+    )
+    k = grasp._face_index(k)
+    w, fw = h.palm_width, h.pad_thickness
+    # Pins in the left finger's right-handed frame (x along the finger, y outward):
+    # A = P1 on the left pad, B = V, which must stay at |(d_R, f_w)| from the right joint.
+    ax, ay = dl + f.length[k], -fw * np.ones_like(dl)
+    bx0, by0 = dl + f.t_v[k], -(fw + f.n_v[k])
+    l_b = np.hypot(dr, fw)
+    frac = np.asarray(fractions, float).reshape((-1,) + (1,) * dl.ndim)
+    ang = frac * f.exterior_at_p1[k]
+    ca, sa = np.cos(ang), np.sin(ang)
+    bx = ax + ca * (bx0 - ax) - sa * (by0 - ay)
+    by = ay + sa * (bx0 - ax) + ca * (by0 - ay)
+    r1 = np.hypot(bx, by)
+    with np.errstate(invalid="ignore"):
+        c = (r1 * r1 + w * w - l_b * l_b) / (2.0 * r1 * w)
+        closes = np.abs(c) <= 1.0
+        phi = np.arccos(np.clip(c, -1.0, 1.0))
+        th_l = np.where(closes, phi - np.arctan2(by, bx), np.nan)
+        th_r = np.where(
+            closes, np.arctan2(r1 * np.sin(phi), r1 * np.cos(phi) - w) - np.arctan2(fw, dr), np.nan
+        )
+    return th_l, th_r, closes
+
+
+def sweep_feasible(grasp: VFGrasp, d_left, d_right, face) -> np.ndarray:
+    """Whether the clockwise sweep from each state closes within the finger limits.
+
+    Vectorised over ``d_left``, ``d_right`` (and ``face``); the counter-clockwise
+    turn sweeps the same linkage backwards, so it is checked from its end state.
+    The linkage is sampled at 17 object angles between the two faces.
+    """
+    h = grasp.hand
+    th_l, th_r, closes = sweep_angles(
+        grasp, d_left, d_right, face, np.linspace(0.0, 1.0, _SWEEP_SAMPLES)
+    )
+    with np.errstate(invalid="ignore"):
+        ok = (
+            closes
+            & (th_l >= h.theta_left_limits[0])
+            & (th_l <= h.theta_left_limits[1])
+            & (th_r >= h.theta_right_limits[0])
+            & (th_r <= h.theta_right_limits[1])
+        )
+    return ok.all(axis=0)
