@@ -1,0 +1,392 @@
+"""The ihmkit board line protocol: pure encode / decode functions, no I/O.
+
+The friction-switch / gripper board (firmware in ``examples/firmware/ihmkit_board``)
+speaks ASCII lines at 57600 baud, 8N1. Every line, in both directions, is::
+
+    <seq> <WORD> [<arg> ...] *<CC>\\n
+
+* ``seq`` - decimal sequence number. The host numbers its requests 1..255 (wrapping
+  255 -> 1); the board echoes the number of the request in its reply. ``0`` is
+  reserved for lines the board sends unprompted (``READY``).
+* ``WORD`` - the command (host -> board) or ``OK`` / ``ERR`` / ``READY`` (board -> host).
+* ``args`` - tokens separated by single spaces, printable ASCII without ``*``.
+* ``CC`` - CRC-8 (polynomial 0x07, initial value 0x00, no reflection, no final XOR;
+  "CRC-8/SMBUS") of every byte before the ``" *"``, two upper-case hex digits.
+  ``"1 PING"`` has CRC ``0xF7``, so the line is ``1 PING *F7`` (check value:
+  ``crc8(b"123456789") == 0xF4``).
+* A line ends with ``\\n``; a ``\\r`` before it is ignored. Lines are at most
+  :data:`MAX_LINE` bytes including the terminator.
+
+Commands (host -> board) and their replies:
+
+============================  =====================================  ===============================
+request                       reply                                  meaning
+============================  =====================================  ===============================
+``<s> PING``                  ``<s> OK``                             liveness check
+``<s> ID``                    ``<s> OK <name> <version> <serial>``   firmware name, version, serial
+``<s> F <L|R> <H|L>``         ``<s> OK F <L|R> <H|L>``               set a finger's surface; the
+                                                                     reply is sent only once the
+                                                                     hobby servo has moved (~0.5 s)
+``<s> FQ``                    ``<s> OK <left> <right>``              surfaces: ``H``, ``L``, or
+                                                                     ``MH`` / ``ML`` while moving
+``<s> G <um>``                ``<s> OK G <um>``                      command gripper separation, um
+``<s> GQ``                    ``<s> OK <um> <um/s>``                 separation and signed rate
+``<s> S``                     ``<s> OK``                             stop the gripper where it is
+============================  =====================================  ===============================
+
+After a reset the firmware prints ``0 READY <name> <version> <serial> *CC``. A request
+the board cannot serve gets ``<s> ERR <code> <text>`` (:class:`ErrorCode`); a request
+whose checksum fails gets ``<s> ERR 1 CHECKSUM`` when its ``seq`` is readable. Every
+command is idempotent (absolute set points), so the host may resend it with a fresh
+``seq`` after a timeout; a late reply to an earlier try is recognised by its ``seq``.
+
+Wire units are integers (micrometres, micrometres per second); the functions that
+build or parse them take and return SI units (m, m/s).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+from ihmkit._validation import check_scalar
+from ihmkit.errors import ChecksumError, ConfigurationError, PacketError
+from ihmkit.state import Finger, Friction
+
+__all__ = [
+    "MAX_LINE",
+    "MAX_SEQ",
+    "UNSOLICITED_SEQ",
+    "ErrorCode",
+    "Frame",
+    "BoardIdentity",
+    "FrictionReading",
+    "crc8",
+    "encode_frame",
+    "decode_frame",
+    "next_seq",
+    "encode_ping",
+    "encode_identify",
+    "encode_set_friction",
+    "encode_read_friction",
+    "encode_command_separation",
+    "encode_read_separation",
+    "encode_stop",
+    "encode_ok",
+    "encode_error",
+    "encode_ready",
+    "parse_identity",
+    "parse_friction_confirm",
+    "parse_friction_reading",
+    "parse_separation_reading",
+    "finger_token",
+    "friction_token",
+    "metres_to_um",
+]
+
+MAX_LINE = 64
+"""Longest line (bytes, terminator included) either side may send."""
+
+MAX_SEQ = 255
+"""Largest sequence number; host numbers run 1..MAX_SEQ."""
+
+UNSOLICITED_SEQ = 0
+"""The ``seq`` of lines the board sends without a request (``READY``)."""
+
+_MAX_UM = 10_000_000  # 10 m: far beyond any gripper, keeps the firmware's long safe
+
+
+class ErrorCode(enum.IntEnum):
+    """Codes the board sends in ``ERR <code> <text>``."""
+
+    CHECKSUM = 1
+    """The request's checksum failed (the line was garbled on the wire)."""
+    UNKNOWN = 2
+    """Unknown command word."""
+    ARGS = 3
+    """Wrong number or form of arguments."""
+    RANGE = 4
+    """An argument is out of the board's range."""
+    NO_GRIPPER = 5
+    """The board has no gripper fitted."""
+    OVERFLOW = 6
+    """The request was longer than :data:`MAX_LINE`."""
+
+    @property
+    def retryable(self) -> bool:
+        """True for wire faults a resend may cure."""
+        return self in (ErrorCode.CHECKSUM, ErrorCode.OVERFLOW)
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """One decoded line: its sequence number, word and argument tokens."""
+
+    seq: int
+    word: str
+    args: tuple[str, ...] = ()
+
+    @property
+    def is_ok(self) -> bool:
+        return self.word == "OK"
+
+    @property
+    def is_error(self) -> bool:
+        return self.word == "ERR"
+
+    @property
+    def is_ready(self) -> bool:
+        return self.word == "READY"
+
+    def error_code(self) -> int:
+        """The numeric code of an ``ERR`` frame; raises :class:`PacketError` otherwise."""
+        if not self.is_error or not self.args:
+            raise PacketError(f"not an ERR frame with a code: {self}")
+        try:
+            return int(self.args[0])
+        except ValueError as err:
+            raise PacketError(f"ERR code is not an integer: {self.args[0]!r}") from err
+
+    def error_text(self) -> str:
+        """The human-readable text of an ``ERR`` frame (may be empty)."""
+        return " ".join(self.args[1:])
+
+
+@dataclass(frozen=True, slots=True)
+class BoardIdentity:
+    """What ``ID`` (and ``READY``) report: firmware name, version and serial number."""
+
+    name: str
+    version: str
+    serial: str
+
+
+@dataclass(frozen=True, slots=True)
+class FrictionReading:
+    """Both surfaces as ``FQ`` reports them; ``moving`` lists fingers still travelling."""
+
+    surfaces: dict[Finger, Friction]
+    moving: frozenset[Finger]
+
+
+def crc8(data: bytes) -> int:
+    """CRC-8/SMBUS (poly 0x07, init 0, no reflection) of ``data``, an int 0..255."""
+    crc = 0
+    for byte in data:
+        crc ^= byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x07) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc
+
+
+def _check_token(token: str) -> str:
+    if not token or any(c == "*" or not (33 <= ord(c) <= 126) for c in token):
+        raise ConfigurationError(f"protocol token must be printable ASCII without '*': {token!r}")
+    return token
+
+
+def encode_frame(seq: int, word: str, *args: object) -> bytes:
+    """Build one line ``b"<seq> <word> <args> *<CC>\\n"``.
+
+    Parameters
+    ----------
+    seq : int
+        Sequence number, 0..:data:`MAX_SEQ`.
+    word : str
+        Command or reply word.
+    *args : object
+        Argument tokens; each ``str()`` must be printable ASCII without spaces or ``*``.
+
+    Raises
+    ------
+    ConfigurationError
+        If ``seq`` is out of range, a token is malformed, or the line exceeds
+        :data:`MAX_LINE`.
+    """
+    if not isinstance(seq, int) or not 0 <= seq <= MAX_SEQ:
+        raise ConfigurationError(f"seq must be an int in 0..{MAX_SEQ}, got {seq!r}")
+    tokens = [str(seq), _check_token(word), *(_check_token(str(a)) for a in args)]
+    body = " ".join(tokens).encode("ascii")
+    line = body + b" *" + f"{crc8(body):02X}".encode("ascii") + b"\n"
+    if len(line) > MAX_LINE:
+        raise ConfigurationError(f"line is {len(line)} bytes, more than MAX_LINE={MAX_LINE}")
+    return line
+
+
+def decode_frame(line: bytes) -> Frame:
+    """Parse one line (with or without its terminator) into a :class:`Frame`.
+
+    Raises
+    ------
+    ChecksumError
+        If the line is well formed but its CRC does not match.
+    PacketError
+        If the line is empty, too long, not ASCII, lacks the ``*CC`` trailer, or its
+        ``seq`` is not a number in 0..:data:`MAX_SEQ`.
+    """
+    raw = bytes(line)
+    if len(raw) > MAX_LINE:
+        raise PacketError(f"line of {len(raw)} bytes exceeds MAX_LINE={MAX_LINE}: {raw[:24]!r}...")
+    raw = raw.rstrip(b"\n").rstrip(b"\r")
+    star = raw.rfind(b" *")
+    if star < 0 or len(raw) - star != 4:
+        raise PacketError(f"line has no ' *CC' checksum trailer: {raw!r}")
+    body, hex_cc = raw[:star], raw[star + 2 :]
+    try:
+        text = body.decode("ascii")
+        sent = int(hex_cc.decode("ascii"), 16)
+    except (UnicodeDecodeError, ValueError) as err:
+        raise PacketError(f"line is not ASCII or checksum is not hex: {raw!r}") from err
+    if not text.isprintable():
+        raise PacketError(f"line holds control characters: {raw!r}")
+    got = crc8(body)
+    if got != sent:
+        raise ChecksumError(f"checksum mismatch: line says {sent:02X}, computed {got:02X}: {raw!r}")
+    tokens = text.split(" ")
+    if len(tokens) < 2 or any(not t for t in tokens):
+        raise PacketError(f"line needs '<seq> <WORD>' separated by single spaces: {raw!r}")
+    if not tokens[0].isdigit() or not 0 <= int(tokens[0]) <= MAX_SEQ:
+        raise PacketError(f"sequence number must be 0..{MAX_SEQ}: {raw!r}")
+    return Frame(int(tokens[0]), tokens[1], tuple(tokens[2:]))
+
+
+def next_seq(seq: int) -> int:
+    """The host's sequence number after ``seq`` (1..MAX_SEQ, wrapping, never 0)."""
+    return seq % MAX_SEQ + 1
+
+
+_FINGER_TOKENS = {Finger.LEFT: "L", Finger.RIGHT: "R"}
+_FRICTION_TOKENS = {Friction.HIGH: "H", Friction.LOW: "L"}
+
+
+def finger_token(finger: Finger) -> str:
+    """``"L"`` or ``"R"``."""
+    return _FINGER_TOKENS[Finger(finger)]
+
+
+def friction_token(friction: Friction) -> str:
+    """``"H"`` or ``"L"``."""
+    return _FRICTION_TOKENS[Friction(friction)]
+
+
+def _parse_finger(token: str) -> Finger:
+    for finger, tok in _FINGER_TOKENS.items():
+        if tok == token:
+            return finger
+    raise PacketError(f"finger token must be L or R, got {token!r}")
+
+
+def _parse_friction(token: str) -> Friction:
+    for friction, tok in _FRICTION_TOKENS.items():
+        if tok == token:
+            return friction
+    raise PacketError(f"friction token must be H or L, got {token!r}")
+
+
+def metres_to_um(value: float, name: str = "separation") -> int:
+    """Convert metres to the wire's integer micrometres (rounded), range-checked."""
+    metres = check_scalar(name, value)
+    um = round(metres * 1e6)
+    if not -_MAX_UM <= um <= _MAX_UM:
+        raise ConfigurationError(f"{name} = {metres!r} m is outside the protocol's range")
+    return um
+
+
+def encode_ping(seq: int) -> bytes:
+    """``<seq> PING``."""
+    return encode_frame(seq, "PING")
+
+
+def encode_identify(seq: int) -> bytes:
+    """``<seq> ID``."""
+    return encode_frame(seq, "ID")
+
+
+def encode_set_friction(seq: int, finger: Finger, friction: Friction) -> bytes:
+    """``<seq> F <L|R> <H|L>``."""
+    return encode_frame(seq, "F", finger_token(finger), friction_token(friction))
+
+
+def encode_read_friction(seq: int) -> bytes:
+    """``<seq> FQ``."""
+    return encode_frame(seq, "FQ")
+
+
+def encode_command_separation(seq: int, separation: float) -> bytes:
+    """``<seq> G <um>`` for a finger separation given in metres."""
+    um = metres_to_um(separation)
+    if um < 0:
+        raise ConfigurationError(f"separation must be >= 0 m, got {separation!r}")
+    return encode_frame(seq, "G", um)
+
+
+def encode_read_separation(seq: int) -> bytes:
+    """``<seq> GQ``."""
+    return encode_frame(seq, "GQ")
+
+
+def encode_stop(seq: int) -> bytes:
+    """``<seq> S``."""
+    return encode_frame(seq, "S")
+
+
+def encode_ok(seq: int, *args: object) -> bytes:
+    """A board reply ``<seq> OK <args>``."""
+    return encode_frame(seq, "OK", *args)
+
+
+def encode_error(seq: int, code: ErrorCode, text: str = "") -> bytes:
+    """A board reply ``<seq> ERR <code> <TEXT>`` (text upper-cased, spaces to ``_``)."""
+    code = ErrorCode(code)
+    words = (text or code.name).upper().replace(" ", "_")
+    return encode_frame(seq, "ERR", int(code), words)
+
+
+def encode_ready(identity: BoardIdentity) -> bytes:
+    """The firmware's reset banner ``0 READY <name> <version> <serial>``."""
+    return encode_frame(UNSOLICITED_SEQ, "READY", identity.name, identity.version, identity.serial)
+
+
+def _expect_args(frame: Frame, count: int, what: str) -> tuple[str, ...]:
+    if len(frame.args) != count:
+        raise PacketError(f"{what} reply needs {count} arguments, got {frame.args!r}")
+    return frame.args
+
+
+def parse_identity(frame: Frame) -> BoardIdentity:
+    """Read ``OK <name> <version> <serial>`` (an ``ID`` reply) or a ``READY`` line."""
+    if not (frame.is_ok or frame.is_ready):
+        raise PacketError(f"expected OK or READY with an identity, got {frame.word!r}")
+    name, version, serial = _expect_args(frame, 3, "identity")
+    return BoardIdentity(name, version, serial)
+
+
+def parse_friction_confirm(frame: Frame) -> tuple[Finger, Friction]:
+    """Read ``OK F <L|R> <H|L>``, the confirmation of a surface change."""
+    args = _expect_args(frame, 3, "friction confirmation")
+    if args[0] != "F":
+        raise PacketError(f"friction confirmation must start with F, got {args!r}")
+    return _parse_finger(args[1]), _parse_friction(args[2])
+
+
+def parse_friction_reading(frame: Frame) -> FrictionReading:
+    """Read ``OK <left> <right>``; each ``H``, ``L``, ``MH`` or ``ML`` (moving)."""
+    args = _expect_args(frame, 2, "friction state")
+    surfaces: dict[Finger, Friction] = {}
+    moving: set[Finger] = set()
+    for finger, token in zip((Finger.LEFT, Finger.RIGHT), args, strict=True):
+        if token.startswith("M") and len(token) == 2:
+            moving.add(finger)
+            token = token[1:]
+        surfaces[finger] = _parse_friction(token)
+    return FrictionReading(surfaces, frozenset(moving))
+
+
+def parse_separation_reading(frame: Frame) -> tuple[float, float]:
+    """Read ``OK <um> <um/s>`` and return ``(separation m, rate m/s)``."""
+    args = _expect_args(frame, 2, "separation")
+    try:
+        um, um_s = int(args[0]), int(args[1])
+    except ValueError as err:
+        raise PacketError(f"separation reply must hold two integers, got {args!r}") from err
+    return um * 1e-6, um_s * 1e-6
