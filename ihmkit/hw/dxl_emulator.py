@@ -1,0 +1,783 @@
+"""A Dynamixel device emulator that answers real packets on a pseudo-terminal.
+
+:class:`DxlEmulator` opens a pty with :func:`os.openpty` and serves its master end
+from a background thread; the real ``dynamixel_sdk`` (and so the real
+:class:`~ihmkit.hw.dynamixel.DynamixelBus`) opens the slave path
+(:attr:`DxlEmulator.port`) exactly as it would open ``/dev/ttyUSB0``.
+
+Wire protocols
+--------------
+* Protocol 2.0: header ``FF FF FD 00``, CRC-16 (polynomial 0x8005), byte stuffing;
+  ping (unicast and broadcast), read, write, reboot, sync read, sync write.
+* Protocol 1.0: header ``FF FF``, one's-complement checksum; ping, read, write,
+  sync write.
+
+Servo model
+-----------
+Control tables live in memory (layouts from :mod:`ihmkit.hw.control_table`). With
+torque on, the position moves toward the goal at most at the speed limit (Profile
+Velocity or Velocity Limit on the X series, Moving Speed on Protocol 1.0), in the
+time of the injected ``clock`` (wall time by default; pass a simulated clock for
+deterministic tests). Velocity and current modes move at the commanded rate. The X
+series Bus Watchdog (address 98) stops a servo in velocity or current mode when no
+packet reached it in time, and then refuses goal writes until it is cleared.
+EEPROM writes with torque on are refused with an access error.
+
+Faults on request
+-----------------
+:meth:`DxlEmulator.drop_replies`, :meth:`~DxlEmulator.corrupt_replies`,
+:meth:`~DxlEmulator.truncate_replies`, :meth:`~DxlEmulator.set_hardware_error`,
+:meth:`~DxlEmulator.disconnect` (the pty closes, so the port vanishes) and
+:meth:`~DxlEmulator.reconnect` (a new pty, servos keep their state).
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import threading
+import time
+import tty
+from collections.abc import Callable, Mapping
+
+from ihmkit.errors import ConfigurationError
+from ihmkit.hw.control_table import ModelSpec, model_spec, to_signed, to_unsigned
+
+__all__ = ["DxlEmulator", "EmulatedServo", "crc16", "ManualClock"]
+
+_BROADCAST = 0xFE
+_P2_HEADER = b"\xff\xff\xfd\x00"
+_P2_STATUS = 0x55
+_INST_PING = 0x01
+_INST_READ = 0x02
+_INST_WRITE = 0x03
+_INST_REBOOT = 0x08
+_INST_SYNC_READ = 0x82
+_INST_SYNC_WRITE = 0x83
+_P2_ERR_INSTRUCTION = 2
+_P2_ERR_DATA_LIMIT = 6
+_P2_ERR_ACCESS = 7
+_P2_ALERT = 0x80
+_P1_ERR_ANGLE = 0x02
+_P1_ERR_INSTRUCTION = 0x40
+_X_POSITION_MODES = (3, 4, 5)
+_WATCHDOG_UNIT_S = 0.020
+_WATCHDOG_TRIPPED = 0xFF
+
+
+def _make_crc_table() -> tuple[int, ...]:
+    table = []
+    for byte in range(256):
+        crc = byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x8005) if crc & 0x8000 else crc << 1
+            crc &= 0xFFFF
+        table.append(crc)
+    return tuple(table)
+
+
+_CRC_TABLE = _make_crc_table()
+
+
+def crc16(data: bytes | bytearray) -> int:
+    """Protocol 2.0 CRC-16 (polynomial 0x8005, initial value 0, not reflected)."""
+    crc = 0
+    for byte in data:
+        crc = ((crc << 8) ^ _CRC_TABLE[((crc >> 8) ^ byte) & 0xFF]) & 0xFFFF
+    return crc
+
+
+def _stuff(body: bytes) -> bytes:
+    out = bytearray()
+    for byte in body:
+        out.append(byte)
+        if byte == 0xFD and len(out) >= 3 and out[-3] == 0xFF and out[-2] == 0xFF:
+            out.append(0xFD)
+    return bytes(out)
+
+
+def _unstuff(body: bytes) -> bytes:
+    out = bytearray()
+    i = 0
+    n = len(body)
+    while i < n:
+        byte = body[i]
+        out.append(byte)
+        if (byte == 0xFD and i + 1 < n and body[i + 1] == 0xFD and len(out) >= 3
+                and out[-3] == 0xFF and out[-2] == 0xFF):
+            i += 1  # skip the stuffing byte
+        i += 1
+    return bytes(out)
+
+
+class ManualClock:
+    """A simulated clock for deterministic emulation: call :meth:`advance` to move time.
+
+    Parameters
+    ----------
+    start : float
+        Initial time, s.
+    """
+
+    def __init__(self, start: float = 0.0) -> None:
+        self._now = float(start)
+        self._lock = threading.Lock()
+
+    def __call__(self) -> float:
+        with self._lock:
+            return self._now
+
+    def advance(self, dt: float) -> None:
+        """Move time forward by ``dt`` seconds."""
+        if dt < 0:
+            raise ConfigurationError(f"time cannot go backwards (dt={dt})")
+        with self._lock:
+            self._now += dt
+
+
+class EmulatedServo:
+    """One emulated servo: a control table in memory plus a motion model.
+
+    Not thread-safe by itself; :class:`DxlEmulator` serialises access.
+
+    Parameters
+    ----------
+    dxl_id : int
+        Servo ID.
+    spec : ModelSpec
+        Model (from :mod:`ihmkit.hw.control_table`).
+    now : float
+        Clock time at power-on, s.
+    position_ticks : int, optional
+        Initial position; the centre tick by default.
+    """
+
+    def __init__(self, dxl_id: int, spec: ModelSpec, now: float,
+                 position_ticks: int | None = None) -> None:
+        self.id = dxl_id
+        self.spec = spec
+        self.table = bytearray(spec.table_size)
+        self.pos = float(spec.center_ticks if position_ticks is None else position_ticks)
+        self.vel_rad_s = 0.0
+        self.p1_error = 0
+        self.last_comm = now
+        self.t = now
+        self._power_on_defaults()
+
+    # --- registers -----------------------------------------------------------------
+    def get(self, name: str) -> int:
+        """Value of a field (sign-decoded where the field is signed)."""
+        fld = self.spec.field(name)
+        raw = int.from_bytes(self.table[fld.address:fld.address + fld.size], "little")
+        return to_signed(raw, fld.size) if fld.signed else raw
+
+    def set(self, name: str, value: int) -> None:
+        """Set a field directly (no access checks)."""
+        fld = self.spec.field(name)
+        raw = to_unsigned(int(value), fld.size) if value < 0 else int(value)
+        self.table[fld.address:fld.address + fld.size] = raw.to_bytes(fld.size, "little")
+
+    def has(self, name: str) -> bool:
+        return name in self.spec.table
+
+    def _power_on_defaults(self) -> None:
+        spec = self.spec
+        eeprom = bytes(self.table[:spec.eeprom_end])
+        self.table[:] = bytes(spec.table_size)
+        if any(eeprom):
+            self.table[:spec.eeprom_end] = eeprom
+        else:
+            self.set("model_number", spec.model_number)
+            self.set("id", self.id)
+            self.set("return_delay_time", 250 if spec.protocol == 2.0 else 250)
+            if spec.protocol == 2.0:
+                self.set("firmware_version", 48)
+                self.set("baud_rate", 1)
+                self.set("operating_mode", 3)
+                self.set("current_limit", spec.max_current_units)
+                self.set("velocity_limit", round(spec.max_velocity / spec.velocity_unit))
+                self.set("max_position_limit", spec.max_ticks)
+                self.set("min_position_limit", 0)
+            else:
+                self.set("firmware_version", 30)
+                self.set("baud_rate", 34)
+                self.set("cw_angle_limit", 0)
+                self.set("ccw_angle_limit", spec.max_ticks)
+                self.set("max_torque", 1023)
+                self.set("alarm_shutdown", 0x24)
+        if spec.protocol == 2.0:
+            self.set("goal_position", round(self.pos))
+            self.set("present_input_voltage", 120)
+        else:
+            self.set("goal_position", round(self.pos))
+            self.set("torque_limit", self.get("max_torque"))
+            self.set("present_voltage", 120)
+        self.set("present_temperature", 30)
+        self._publish()
+
+    # --- motion --------------------------------------------------------------------
+    def _speed_limit_rad_s(self) -> float:
+        spec = self.spec
+        if spec.protocol == 2.0:
+            profile = self.get("profile_velocity")
+            limit = self.get("velocity_limit")
+            units = profile if 0 < profile <= limit or limit == 0 else limit
+            return units * spec.velocity_unit if units > 0 else spec.max_velocity
+        units = self.get("moving_speed") & 0x3FF
+        return units * spec.velocity_unit if units > 0 else spec.max_velocity
+
+    def _mode(self) -> str:
+        if self.spec.protocol == 2.0:
+            mode = self.get("operating_mode")
+            if mode in _X_POSITION_MODES:
+                return "position"
+            if mode == 1:
+                return "velocity"
+            return "current"
+        wheel = self.get("cw_angle_limit") == 0 and self.get("ccw_angle_limit") == 0
+        return "velocity" if wheel else "position"
+
+    def _watchdog_armed_until(self) -> float | None:
+        if self.spec.protocol != 2.0 or self._mode() == "position":
+            return None
+        value = self.table[self.spec.field("bus_watchdog").address]
+        if value == 0 or value == _WATCHDOG_TRIPPED or not self.get("torque_enable"):
+            return None
+        return self.last_comm + value * _WATCHDOG_UNIT_S
+
+    def advance(self, now: float) -> None:
+        """Move the servo from its last update to clock time ``now``."""
+        deadline = self._watchdog_armed_until()
+        if deadline is not None and self.t < deadline <= now:
+            self._integrate(deadline)
+            self.table[self.spec.field("bus_watchdog").address] = _WATCHDOG_TRIPPED
+            self.set("goal_velocity", 0)
+            self.set("goal_current", 0)
+        self._integrate(now)
+
+    def _integrate(self, now: float) -> None:
+        dt = now - self.t
+        if dt <= 0.0:
+            return
+        self.t = now
+        spec = self.spec
+        vel = 0.0
+        if self.get("torque_enable"):
+            mode = self._mode()
+            vmax = self._speed_limit_rad_s()
+            if mode == "position":
+                step_max = vmax / spec.rad_per_tick * dt
+                error = self.get("goal_position") - self.pos
+                step = max(-step_max, min(step_max, error))
+                self.pos += step
+                vel = step * spec.rad_per_tick / dt
+            elif mode == "velocity":
+                if spec.protocol == 2.0:
+                    goal = self.get("goal_velocity") * spec.velocity_unit
+                else:
+                    raw = self.get("moving_speed")
+                    goal = (-1 if raw & 0x400 else 1) * (raw & 0x3FF) * spec.velocity_unit
+                vel = max(-vmax, min(vmax, goal))
+                self.pos += vel / spec.rad_per_tick * dt
+            else:
+                limit = max(1, self.get("current_limit"))
+                vel = vmax * max(-1.0, min(1.0, self.get("goal_current") / limit))
+                self.pos += vel / spec.rad_per_tick * dt
+            if not (spec.protocol == 2.0 and self.get("operating_mode") == 4):
+                self.pos = max(0.0, min(float(spec.max_ticks), self.pos))
+        self.vel_rad_s = vel
+        self._publish()
+
+    def _publish(self) -> None:
+        spec = self.spec
+        moving = abs(self.vel_rad_s) > 1e-9
+        self.set("present_position", round(self.pos))
+        self.set("moving", int(moving))
+        units = round(self.vel_rad_s / spec.velocity_unit)
+        if spec.protocol == 2.0:
+            self.set("present_velocity", units)
+            current = self.get("goal_current") if self._mode() == "current" else 0
+            if self.get("operating_mode") == 5 and moving:
+                current = self.get("goal_current") // 4
+            self.set("present_current", current if self.get("torque_enable") else 0)
+        else:
+            units = max(-1023, min(1023, units))
+            self.set("present_speed", (-units | 0x400) if units < 0 else units)
+
+    # --- instructions --------------------------------------------------------------
+    def hardware_error(self) -> int:
+        """Current hardware error bits (Hardware Error Status on 2.0, error byte on 1.0)."""
+        if self.spec.protocol == 2.0:
+            return self.get("hardware_error_status")
+        return self.p1_error
+
+    def status_error(self, code: int = 0) -> int:
+        """Error byte of a status packet answering an instruction that produced ``code``."""
+        if self.spec.protocol == 2.0:
+            return code | (_P2_ALERT if self.get("hardware_error_status") else 0)
+        return code | self.p1_error
+
+    def read(self, address: int, length: int) -> bytes | None:
+        """Bytes of the table, or None when the range is outside it."""
+        if address < 0 or length <= 0 or address + length > len(self.table):
+            return None
+        return bytes(self.table[address:address + length])
+
+    def write(self, address: int, data: bytes) -> int:
+        """Write ``data`` at ``address``; return the instruction's error code (0 = ok)."""
+        spec = self.spec
+        end = address + len(data)
+        if address < 0 or end > len(self.table) or not data:
+            return _P2_ERR_ACCESS if spec.protocol == 2.0 else _P1_ERR_INSTRUCTION
+        torque_addr = spec.field("torque_enable").address
+        torque_on = bool(self.table[torque_addr])
+        if spec.protocol == 2.0 and torque_on and address < spec.eeprom_end:
+            return _P2_ERR_ACCESS
+        goal = spec.field("goal_position")
+        new = bytearray(self.table)
+        new[address:end] = data
+        if address < goal.address + goal.size and end > goal.address:
+            value = int.from_bytes(new[goal.address:goal.address + goal.size], "little")
+            value = to_signed(value, goal.size) if goal.signed else value
+            if spec.protocol == 2.0:
+                lo, hi = self.get("min_position_limit"), self.get("max_position_limit")
+                if self.get("operating_mode") != 4 and not lo <= value <= hi:
+                    return _P2_ERR_DATA_LIMIT
+            else:
+                lo, hi = self.get("cw_angle_limit"), self.get("ccw_angle_limit")
+                if (lo or hi) and not lo <= value <= hi:
+                    return _P1_ERR_ANGLE
+        if spec.protocol == 2.0:
+            wd = spec.field("bus_watchdog").address
+            tripped = self.table[wd] == _WATCHDOG_TRIPPED and not (address <= wd < end)
+            touches_goal = address < 108 and end > 102
+            if tripped and touches_goal:
+                return _P2_ERR_DATA_LIMIT
+        if self.hardware_error() and new[torque_addr] and not torque_on:
+            new[torque_addr] = 0  # a shut-down servo refuses torque until rebooted
+        self.table[:] = new
+        if new[torque_addr] and not torque_on:
+            self.set("goal_position", round(self.pos))
+        self._publish()
+        return 0
+
+    def reboot(self, now: float) -> None:
+        """Reboot: clear errors, torque off, RAM back to power-on values (EEPROM kept)."""
+        self.p1_error = 0
+        self.vel_rad_s = 0.0
+        self.t = now
+        self.last_comm = now
+        self._power_on_defaults()
+
+    def shut_down(self, bits: int) -> None:
+        """Raise hardware error ``bits`` and drop torque, as the servo's alarm does."""
+        if self.spec.protocol == 2.0:
+            self.set("hardware_error_status", bits)
+        else:
+            self.p1_error = bits & 0x7F
+        self.table[self.spec.field("torque_enable").address] = 0
+        self.vel_rad_s = 0.0
+        self._publish()
+
+
+class DxlEmulator:
+    """Dynamixel servos on a pseudo-terminal, answering real Protocol 2.0 or 1.0 packets.
+
+    Parameters
+    ----------
+    servos : Mapping[int, str]
+        Servo ID to model name (``{20: "XM430-W350", 21: "XM430-W350"}``). Every model
+        must speak ``protocol``.
+    protocol : float
+        ``2.0`` or ``1.0``.
+    clock : callable, optional
+        Time source for the motion model, s (``time.monotonic`` by default; a
+        :class:`ManualClock` for simulated time).
+    positions : Mapping[int, int], optional
+        Initial position ticks per ID (centre tick by default).
+
+    Examples
+    --------
+    >>> with DxlEmulator({20: "XM430-W350"}) as emu:   # doctest: +SKIP
+    ...     bus = DynamixelBus.open(emu.port, 57600, motors)
+    """
+
+    def __init__(self, servos: Mapping[int, str], *, protocol: float = 2.0,
+                 clock: Callable[[], float] = time.monotonic,
+                 positions: Mapping[int, int] | None = None) -> None:
+        protocol = float(protocol)
+        if protocol not in (1.0, 2.0):
+            raise ConfigurationError(f"protocol must be 1.0 or 2.0, got {protocol}")
+        self.protocol = protocol
+        self._clock = clock
+        self._lock = threading.Lock()
+        now = clock()
+        self._servos: dict[int, EmulatedServo] = {}
+        positions = dict(positions or {})
+        for dxl_id, model in sorted(servos.items()):
+            spec = model_spec(model)
+            if spec.protocol != protocol:
+                raise ConfigurationError(f"{spec.name} speaks protocol {spec.protocol}, "
+                                         f"not {protocol}")
+            if not 0 <= dxl_id <= 252:
+                raise ConfigurationError(f"servo id {dxl_id} not in 0..252")
+            self._servos[dxl_id] = EmulatedServo(dxl_id, spec, now, positions.get(dxl_id))
+        self._drop = 0
+        self._corrupt = 0
+        self._truncate = 0
+        self.packets_received = 0
+        """Instruction packets parsed so far (valid checksum), for tests."""
+        self._master = -1
+        self._slave = -1
+        self._wake_r = -1
+        self._wake_w = -1
+        self._thread: threading.Thread | None = None
+        self._port = ""
+        self._closed = False
+        self._start()
+
+    # --- lifecycle -----------------------------------------------------------------
+    @property
+    def port(self) -> str:
+        """Path of the pty slave that a serial client opens (changes on reconnect)."""
+        return self._port
+
+    @property
+    def connected(self) -> bool:
+        """True while the pty exists."""
+        return self._thread is not None
+
+    def _start(self) -> None:
+        master, slave = os.openpty()
+        try:
+            tty.setraw(slave)
+            wake_r, wake_w = os.pipe()
+        except BaseException:
+            os.close(master)
+            os.close(slave)
+            raise
+        self._master, self._slave = master, slave
+        self._wake_r, self._wake_w = wake_r, wake_w
+        self._port = os.ttyname(slave)
+        self._thread = threading.Thread(target=self._serve, name="dxl-emulator", daemon=True)
+        self._thread.start()
+
+    def _stop(self) -> None:
+        thread = self._thread
+        if thread is None:
+            return
+        os.write(self._wake_w, b"x")
+        thread.join(timeout=5.0)
+        self._thread = None
+        for fd in (self._master, self._slave, self._wake_r, self._wake_w):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self._master = self._slave = self._wake_r = self._wake_w = -1
+
+    def disconnect(self) -> None:
+        """Close the pty, as an unplugged adapter: the port vanishes, servos keep state."""
+        self._stop()
+
+    def reconnect(self) -> str:
+        """Plug back in on a new pty; return its path (also :attr:`port`)."""
+        if self._closed:
+            raise ConfigurationError("emulator is closed")
+        if self._thread is None:
+            with self._lock:
+                self._drop = self._corrupt = self._truncate = 0
+            self._start()
+        return self._port
+
+    def close(self) -> None:
+        """Stop the server thread and close every file descriptor (idempotent)."""
+        self._closed = True
+        self._stop()
+
+    def __enter__(self) -> DxlEmulator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- inspection and faults (thread-safe) ---------------------------------------
+    @property
+    def ids(self) -> tuple[int, ...]:
+        return tuple(self._servos)
+
+    def register(self, dxl_id: int, name: str) -> int:
+        """Value of control-table field ``name`` of servo ``dxl_id``, at the current time."""
+        with self._lock:
+            servo = self._servos[dxl_id]
+            servo.advance(self._clock())
+            return servo.get(name)
+
+    def set_register(self, dxl_id: int, name: str, value: int) -> None:
+        """Set a field directly, bypassing access checks (test setup)."""
+        with self._lock:
+            servo = self._servos[dxl_id]
+            servo.advance(self._clock())
+            servo.set(name, value)
+            if name == "present_position":
+                servo.pos = float(value)
+
+    def drop_replies(self, n: int) -> None:
+        """Send no status packet for the next ``n`` replies."""
+        with self._lock:
+            self._drop = int(n)
+
+    def corrupt_replies(self, n: int = 1) -> None:
+        """Spoil the checksum/CRC of the next ``n`` replies."""
+        with self._lock:
+            self._corrupt = int(n)
+
+    def truncate_replies(self, n: int = 1) -> None:
+        """Cut the data of the next ``n`` replies short, with a valid checksum."""
+        with self._lock:
+            self._truncate = int(n)
+
+    def set_hardware_error(self, dxl_id: int, bits: int = 0x20) -> None:
+        """Raise hardware error ``bits`` on a servo (default overload) and drop its torque."""
+        with self._lock:
+            self._servos[dxl_id].shut_down(bits)
+
+    def clear_hardware_error(self, dxl_id: int) -> None:
+        """Clear a servo's hardware error without a reboot (the cause went away)."""
+        with self._lock:
+            servo = self._servos[dxl_id]
+            if servo.spec.protocol == 2.0:
+                servo.set("hardware_error_status", 0)
+            servo.p1_error = 0
+
+    def clear_faults(self) -> None:
+        """Cancel pending drop / corrupt / truncate requests."""
+        with self._lock:
+            self._drop = self._corrupt = self._truncate = 0
+
+    # --- server --------------------------------------------------------------------
+    def _serve(self) -> None:
+        buf = bytearray()
+        master, wake = self._master, self._wake_r
+        while True:
+            try:
+                ready, _, _ = select.select([master, wake], [], [])
+            except (OSError, ValueError):
+                return
+            if wake in ready:
+                return
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:
+                # EIO while no client holds the slave open; wait for the next event.
+                if select.select([wake], [], [], 0.01)[0]:
+                    return
+                continue
+            buf += chunk
+            replies = bytearray()
+            with self._lock:
+                if self.protocol == 2.0:
+                    self._parse_p2(buf, replies)
+                else:
+                    self._parse_p1(buf, replies)
+            if replies:
+                try:
+                    os.write(master, bytes(replies))
+                except OSError:
+                    return
+
+    def _emit(self, packet: bytearray, replies: bytearray, data_start: int) -> None:
+        if self._drop > 0:
+            self._drop -= 1
+            return
+        if self._truncate > 0 and len(packet) > data_start + 1:
+            self._truncate -= 1
+            packet = self._shorten(packet, data_start)
+        if self._corrupt > 0:
+            self._corrupt -= 1
+            packet[-1] ^= 0x5A
+        replies += packet
+
+    def _shorten(self, packet: bytearray, data_start: int) -> bytearray:
+        if self.protocol == 2.0:
+            body = _unstuff(bytes(packet[7:-2]))
+            params = body[2:]
+            return self._p2_packet(packet[4], body[1], params[:len(params) // 2])
+        params = bytes(packet[5:-1])
+        return self._p1_packet(packet[2], packet[4], params[:len(params) // 2])
+
+    def _touch(self, now: float, dxl_id: int) -> None:
+        for servo in self._servos.values():
+            servo.advance(now)
+        if dxl_id == _BROADCAST:
+            for servo in self._servos.values():
+                servo.last_comm = now
+        elif dxl_id in self._servos:
+            self._servos[dxl_id].last_comm = now
+
+    # --- Protocol 2.0 --------------------------------------------------------------
+    @staticmethod
+    def _p2_packet(dxl_id: int, error: int, params: bytes) -> bytearray:
+        body = _stuff(bytes([_P2_STATUS, error]) + bytes(params))
+        length = len(body) + 2
+        packet = bytearray(_P2_HEADER)
+        packet += bytes([dxl_id, length & 0xFF, length >> 8])
+        packet += body
+        crc = crc16(packet)
+        packet += bytes([crc & 0xFF, crc >> 8])
+        return packet
+
+    def _reply_p2(self, replies: bytearray, servo: EmulatedServo, code: int,
+                  params: bytes = b"") -> None:
+        packet = self._p2_packet(servo.id, servo.status_error(code), params)
+        self._emit(packet, replies, 9)
+
+    def _parse_p2(self, buf: bytearray, replies: bytearray) -> None:
+        while True:
+            start = buf.find(_P2_HEADER)
+            if start < 0:
+                del buf[:max(0, len(buf) - 3)]
+                return
+            del buf[:start]
+            if len(buf) < 7:
+                return
+            length = buf[5] | (buf[6] << 8)
+            if length < 3 or length > 1024:
+                del buf[:4]
+                continue
+            total = 7 + length
+            if len(buf) < total:
+                return
+            packet = bytes(buf[:total])
+            if crc16(packet[:-2]) != (packet[-2] | (packet[-1] << 8)):
+                del buf[:4]
+                continue
+            del buf[:total]
+            payload = _unstuff(packet[7:-2])
+            self.packets_received += 1
+            self._handle_p2(packet[4], payload[0], payload[1:], replies)
+
+    def _handle_p2(self, dxl_id: int, inst: int, params: bytes, replies: bytearray) -> None:
+        now = self._clock()
+        self._touch(now, dxl_id)
+        servo = self._servos.get(dxl_id)
+        if inst == _INST_PING:
+            targets = list(self._servos.values()) if dxl_id == _BROADCAST else [servo]
+            for target in targets:
+                if target is not None:
+                    model = target.get("model_number")
+                    fw = target.get("firmware_version")
+                    self._reply_p2(replies, target, 0, bytes([model & 0xFF, model >> 8, fw]))
+        elif inst == _INST_READ and servo is not None and len(params) == 4:
+            address = params[0] | (params[1] << 8)
+            data = servo.read(address, params[2] | (params[3] << 8))
+            if data is None:
+                self._reply_p2(replies, servo, _P2_ERR_ACCESS)
+            else:
+                self._reply_p2(replies, servo, 0, data)
+        elif inst == _INST_WRITE and len(params) > 2:
+            address = params[0] | (params[1] << 8)
+            targets = list(self._servos.values()) if dxl_id == _BROADCAST else [servo]
+            for target in targets:
+                if target is not None:
+                    code = target.write(address, params[2:])
+                    if dxl_id != _BROADCAST:
+                        self._reply_p2(replies, target, code)
+        elif inst == _INST_REBOOT and servo is not None:
+            self._reply_p2(replies, servo, 0)
+            servo.reboot(now)
+        elif inst == _INST_SYNC_READ and dxl_id == _BROADCAST and len(params) >= 5:
+            address = params[0] | (params[1] << 8)
+            length = params[2] | (params[3] << 8)
+            for target_id in params[4:]:
+                target = self._servos.get(target_id)
+                if target is None:
+                    continue
+                target.last_comm = now
+                data = target.read(address, length)
+                if data is None:
+                    self._reply_p2(replies, target, _P2_ERR_ACCESS)
+                else:
+                    self._reply_p2(replies, target, 0, data)
+        elif inst == _INST_SYNC_WRITE and dxl_id == _BROADCAST and len(params) > 4:
+            address = params[0] | (params[1] << 8)
+            length = params[2] | (params[3] << 8)
+            chunk = 1 + length
+            body = params[4:]
+            for i in range(0, len(body) - chunk + 1, chunk):
+                target = self._servos.get(body[i])
+                if target is not None:
+                    target.last_comm = now
+                    target.write(address, body[i + 1:i + chunk])
+        elif servo is not None:
+            self._reply_p2(replies, servo, _P2_ERR_INSTRUCTION)
+
+    # --- Protocol 1.0 --------------------------------------------------------------
+    @staticmethod
+    def _p1_packet(dxl_id: int, error: int, params: bytes) -> bytearray:
+        packet = bytearray(b"\xff\xff")
+        packet += bytes([dxl_id, len(params) + 2, error])
+        packet += params
+        packet.append(~sum(packet[2:]) & 0xFF)
+        return packet
+
+    def _reply_p1(self, replies: bytearray, servo: EmulatedServo, code: int,
+                  params: bytes = b"") -> None:
+        self._emit(self._p1_packet(servo.id, servo.status_error(code), params), replies, 5)
+
+    def _parse_p1(self, buf: bytearray, replies: bytearray) -> None:
+        while True:
+            start = buf.find(b"\xff\xff")
+            if start < 0:
+                del buf[:max(0, len(buf) - 1)]
+                return
+            del buf[:start]
+            if len(buf) < 4:
+                return
+            if buf[2] == 0xFF:
+                del buf[:1]
+                continue
+            length = buf[3]
+            if length < 2:
+                del buf[:2]
+                continue
+            total = 4 + length
+            if len(buf) < total:
+                return
+            packet = bytes(buf[:total])
+            if (~sum(packet[2:-1]) & 0xFF) != packet[-1]:
+                del buf[:2]
+                continue
+            del buf[:total]
+            self.packets_received += 1
+            self._handle_p1(packet[2], packet[4], packet[5:-1], replies)
+
+    def _handle_p1(self, dxl_id: int, inst: int, params: bytes, replies: bytearray) -> None:
+        now = self._clock()
+        self._touch(now, dxl_id)
+        servo = self._servos.get(dxl_id)
+        if inst == _INST_PING and servo is not None:
+            self._reply_p1(replies, servo, 0)
+        elif inst == _INST_READ and servo is not None and len(params) == 2:
+            data = servo.read(params[0], params[1])
+            if data is None:
+                self._reply_p1(replies, servo, _P1_ERR_INSTRUCTION)
+            else:
+                self._reply_p1(replies, servo, 0, data)
+        elif inst == _INST_WRITE and len(params) > 1:
+            targets = list(self._servos.values()) if dxl_id == _BROADCAST else [servo]
+            for target in targets:
+                if target is not None:
+                    code = target.write(params[0], params[1:])
+                    if dxl_id != _BROADCAST:
+                        self._reply_p1(replies, target, code)
+        elif inst == _INST_SYNC_WRITE and dxl_id == _BROADCAST and len(params) > 2:
+            address, length = params[0], params[1]
+            chunk = 1 + length
+            body = params[2:]
+            for i in range(0, len(body) - chunk + 1, chunk):
+                target = self._servos.get(body[i])
+                if target is not None:
+                    target.write(address, body[i + 1:i + chunk])
+        elif servo is not None:
+            self._reply_p1(replies, servo, _P1_ERR_INSTRUCTION)
