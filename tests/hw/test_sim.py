@@ -1,0 +1,179 @@
+"""Simulated time, plants and the simulated hand."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from ihmkit.errors import ConfigurationError, DisconnectedError, StaleFeedbackError
+from ihmkit.hw.fakes import FakeMotor, FakePoseSource, FakeServoBus
+from ihmkit.hw.interfaces import FrictionBoard, PoseSource, ServoBus
+from ihmkit.hw.sim import ActuatorState, Plant, RigidObjectPlant, SimClock, SimulatedHand
+from ihmkit.state import Finger, Friction, FrictionMode, HandState, Pose2D
+
+
+def test_sim_clock_advances_and_notifies():
+    clock = SimClock(1.0)
+    seen = []
+    clock.subscribe(lambda a, b: seen.append((a, b)))
+    assert clock() == 1.0
+    clock.sleep(0.25)
+    clock.sleep(-1.0)  # no wait
+    clock.advance(0.0)  # nothing to tell
+    assert clock.now == 1.25
+    assert seen == [(1.0, 1.25)]
+    with pytest.raises(ConfigurationError):
+        clock.advance(-0.1)
+
+
+def test_sim_clock_refuses_reentrant_advance():
+    clock = SimClock()
+    clock.subscribe(lambda a, b: clock.advance(1.0))
+    with pytest.raises(ConfigurationError, match="listener"):
+        clock.advance(0.1)
+
+
+def test_vf_hand_exposes_the_hardware_interfaces():
+    hand = SimulatedHand.vf_hand()
+    assert isinstance(hand.bus, ServoBus)
+    assert isinstance(hand.friction_board, FrictionBoard)
+    assert isinstance(hand.pose_source, PoseSource)
+    assert isinstance(hand.plant, Plant)
+    state = hand.hand_state()
+    assert isinstance(state, HandState)
+    assert state.names == ("left", "right")
+    np.testing.assert_allclose(state.positions, np.radians([110.0, 70.0]))
+    assert state.friction == FrictionMode.ROTATE
+    assert state.object_pose == hand.true_pose
+
+
+def test_stepping_moves_fingers_and_object_together():
+    hand = SimulatedHand.vf_hand()
+    bus = hand.bus
+    bus.set_torque(True)
+    bus.write_goal_positions({"left": math.radians(100.0), "right": math.radians(80.0)})
+    start_pose = hand.true_pose
+    hand.step(1.0)
+    state = hand.hand_state(max_pose_age=1.0 / 30.0 + 1e-9)
+    np.testing.assert_allclose(state.positions, np.radians([100.0, 80.0]), atol=1e-6)
+    assert state.time == pytest.approx(1.0)
+    assert hand.true_pose != start_pose
+    assert state.object_pose.distance_to(hand.true_pose) < 1e-9
+
+
+def test_camera_frames_arrive_at_their_rate():
+    hand = SimulatedHand.vf_hand(pose_period=0.1)
+    stamps = []
+    for _ in range(50):
+        hand.step(0.01)
+        stamps.append(hand.pose_source.latest().stamp)
+    assert sorted(set(np.round(stamps, 9))) == pytest.approx(np.arange(0.0, 0.51, 0.1))
+
+
+def test_friction_switch_runs_the_world_meanwhile():
+    hand = SimulatedHand.vf_hand(switch_delay=0.5)
+    hand.bus.set_torque(True)
+    hand.bus.write_goal_positions({"left": math.radians(90.0)})
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.LOW)
+    assert hand.clock() == pytest.approx(0.5)
+    assert hand.bus.read_positions()["left"] == pytest.approx(math.radians(90.0), abs=1e-3)
+    assert hand.hand_state().friction == FrictionMode.SLIDE_ON_RIGHT
+
+
+def test_plant_may_block_a_finger():
+    class Wall:
+        object_pose = Pose2D(0.0, 0.1, 0.0)
+
+        def step(self, dt, act):
+            assert isinstance(act, ActuatorState)
+            if act.positions["a"] > 0.5:
+                return {"a": 0.5}
+            return None
+
+    bus = FakeServoBus([FakeMotor("a", 1)])
+    hand = SimulatedHand(bus, plant=Wall())
+    bus.set_torque(True)
+    bus.write_goal_positions({"a": 1.0})
+    hand.step(1.0)
+    assert bus.read_positions()["a"] == pytest.approx(0.5)
+
+
+def test_rigid_plant_twist():
+    plant = RigidObjectPlant(lambda act: Pose2D(act.time * 0.1, 0.0, 0.0))
+
+    def act(t):
+        return ActuatorState(t, {}, {}, {}, {})
+
+    plant.step(0.0, act(0.0))
+    plant.step(0.5, act(0.5))
+    assert plant.object_pose.x == pytest.approx(0.05)
+    np.testing.assert_allclose(plant.object_twist, [0.1, 0.0, 0.0])
+    with pytest.raises(ConfigurationError):
+        RigidObjectPlant(lambda a: (0, 0, 0)).step(0.1, act(0.1))
+
+
+def test_scheduled_fault_and_recovery():
+    hand = SimulatedHand.vf_hand()
+    hand.at(0.25, hand.bus.disconnect)
+    hand.at(0.5, hand.bus.reconnect)
+    hand.step(0.2)
+    hand.hand_state()
+    hand.step(0.1)
+    with pytest.raises(DisconnectedError):
+        hand.hand_state()
+    hand.step(0.3)
+    assert hand.hand_state().time == pytest.approx(0.6)  # the same objects work again
+
+
+def test_stale_pose():
+    hand = SimulatedHand.vf_hand()
+    hand.pose_source.go_stale()
+    hand.step(0.5)
+    with pytest.raises(StaleFeedbackError):
+        hand.hand_state(max_pose_age=0.1)
+    assert hand.hand_state(max_pose_age=0.1, require_pose=False).object_pose is None
+
+
+def test_assembly_is_checked():
+    clock = SimClock()
+    with pytest.raises(ConfigurationError, match="without a clock"):
+        SimulatedHand(FakeServoBus([FakeMotor("a", 1)], clock=clock), clock=clock)
+    with pytest.raises(ConfigurationError, match="plant"):
+        SimulatedHand(FakeServoBus([FakeMotor("a", 1)]), pose_source=FakePoseSource(clock))
+    with pytest.raises(ConfigurationError, match="no plant"):
+        _ = SimulatedHand(FakeServoBus([FakeMotor("a", 1)])).true_pose
+
+
+def _run(hand, seconds, rate=100.0):
+    bus = hand.bus
+    bus.set_torque(True)
+    dt = 1.0 / rate
+    poses = []
+    for k in range(int(round(seconds * rate))):
+        t = k * dt
+        state = hand.hand_state(max_pose_age=0.05)
+        goal = math.radians(90.0) + 0.3 * math.sin(2.0 * math.pi * 0.5 * t)
+        bus.write_goal_positions({"left": goal, "right": math.pi - goal})
+        poses.append(state.object_pose.as_array())
+        hand.clock.sleep(dt)
+    return np.array(poses)
+
+
+def test_simulation_runs_much_faster_than_real_time():
+    hand = SimulatedHand.vf_hand()
+    t0 = time.perf_counter()
+    _run(hand, 10.0)
+    wall = time.perf_counter() - t0
+    assert hand.clock() == pytest.approx(10.0)
+    assert wall < 5.0
+
+
+def test_simulation_is_deterministic_under_a_seed():
+    def poses(seed):
+        return _run(SimulatedHand.vf_hand(seed=seed, pose_noise=(1e-3, 1e-3, 1e-2)), 0.5)
+
+    np.testing.assert_array_equal(poses(1), poses(1))
+    assert not np.array_equal(poses(1), poses(2))
