@@ -1,0 +1,220 @@
+"""The control loop under every injected fault: typed error, bounded time, safe state, log.
+
+Each fault is scripted at ``FAULT_AT`` s of simulated time into a 100 Hz loop; the
+loop must raise the documented error within ``BOUND`` s of simulated time, leave every
+servo in the end policy's state (motor by motor) and leave a readable run log that
+ends with the fault, the safe state and the outcome.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from ihmkit.errors import (
+    ChecksumError,
+    CommTimeoutError,
+    ConfigurationError,
+    DisconnectedError,
+    ServoHardwareError,
+    StaleFeedbackError,
+)
+from ihmkit.hw.interfaces import OperatingMode
+from ihmkit.hw.loop import LoopResult, run_loop
+from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog, read_run_log
+from ihmkit.hw.sim import SimulatedHand
+
+RATE = 100.0
+FAULT_AT = 0.503
+BOUND = 0.1  # s: "a disconnect at 100 Hz is raised within about 100 ms"
+POSE_TIMEOUT = 0.1
+
+
+def make_controller(hand, watchdog):
+    bus = hand.bus
+
+    def tick(now):
+        state = hand.hand_state()
+        stamped = hand.pose_source.latest()
+        watchdog.feed(stamped.stamp)
+        goal = math.radians(90.0) + 0.2 * math.sin(2.0 * math.pi * now)
+        bus.write_goal_positions({"left": goal, "right": math.pi - goal})
+        return {"positions": state.positions, "pose": stamped.pose}
+
+    return tick
+
+
+def run(hand, path, policy=EndPolicy.HOLD, duration=1.0):
+    clock = hand.clock
+    watchdog = Watchdog(POSE_TIMEOUT, clock=clock, name="object pose")
+    hand.bus.set_torque(True)
+    with RunLog(path, clock=clock) as log:
+        guard = SafeStateGuard(
+            hand.bus, policy, log=log, hold_current=0.5, clock=clock, sleep=clock.sleep
+        )
+        return run_loop(
+            make_controller(hand, watchdog),
+            rate_hz=RATE,
+            duration=duration,
+            clock=clock,
+            sleep=clock.sleep,
+            watchdog=watchdog,
+            guard=guard,
+            log=log,
+        )
+
+
+def test_clean_run(tmp_path):
+    hand = SimulatedHand.vf_hand()
+    result = run(hand, tmp_path / "ok.jsonl")
+    assert isinstance(result, LoopResult)
+    assert result.ticks == 100
+    assert result.end == pytest.approx(1.0)
+    assert result.overruns == 0
+    records = read_run_log(tmp_path / "ok.jsonl")
+    events = [r["event"] for r in records]
+    assert events == ["start"] + ["tick"] * 100 + ["safe_state", "loop_end", "end"]
+    assert records[-2]["outcome"] == "ok"
+    assert len(records[1]["positions"]) == 2
+    for name in hand.bus.motor_names:  # HOLD: powered, current limited
+        state = hand.bus.true_state(name)
+        assert state["torque"]
+        assert state["mode"] is OperatingMode.CURRENT_BASED_POSITION
+        assert state["goal_current"] == pytest.approx(0.5)
+
+
+FAULTS = [
+    ("disconnect", lambda h: h.bus.disconnect(), DisconnectedError),
+    ("drop", lambda h: h.bus.fail_next(1, on="read"), CommTimeoutError),
+    ("corrupt", lambda h: h.bus.corrupt_next(1, on="read"), ChecksumError),
+    ("hw_error", lambda h: h.bus.set_hardware_error("left", 0x20), ServoHardwareError),
+    ("camera_stale", lambda h: h.pose_source.go_stale(), StaleFeedbackError),
+    ("board_gone", lambda h: h.friction_board.disconnect(), DisconnectedError),
+]
+
+
+@pytest.mark.parametrize(("inject", "error"), [f[1:] for f in FAULTS], ids=[f[0] for f in FAULTS])
+@pytest.mark.parametrize("policy", [EndPolicy.HOLD, EndPolicy.TORQUE_OFF])
+def test_fault_ends_in_typed_error_safe_state_and_intact_log(tmp_path, inject, error, policy):
+    hand = SimulatedHand.vf_hand()
+    hand.at(FAULT_AT, lambda: inject(hand))
+    path = tmp_path / "fault.jsonl"
+    with pytest.raises(error):
+        run(hand, path, policy=policy)
+
+    records = read_run_log(path, strict=True)
+    events = [r["event"] for r in records]
+    assert events[-4:] == ["fault", "safe_state", "loop_end", "end"]
+    fault, safe, loop_end, end = records[-4:]
+    assert fault["error_type"] == error.__name__
+    bound = BOUND + (POSE_TIMEOUT if error is StaleFeedbackError else 0.0)
+    assert FAULT_AT <= fault["time"] <= FAULT_AT + bound
+    if error is not StaleFeedbackError:  # seen by the very next tick
+        assert fault["time"] <= FAULT_AT + 1.0 / RATE + 1e-9
+    assert loop_end["outcome"] == "fault"
+    assert end["outcome"] == "error" and end["error_type"] == error.__name__
+    assert all(r["event"] == "tick" for r in records[1:-4])  # nothing lost before it
+
+    steps = {(s["motor"], s["action"]): s["ok"] for s in safe["steps"]}
+    bus_reachable = not hand.bus.faults.disconnected
+    if bus_reachable:
+        assert safe["failures"] == {}
+        for name in hand.bus.motor_names:
+            torque = hand.bus.true_state(name)["torque"]
+            held = policy is EndPolicy.HOLD and not (error is ServoHardwareError and name == "left")
+            assert torque is held, name
+        if error is ServoHardwareError and policy is EndPolicy.HOLD:
+            # left cannot hold (hardware error): torqued off; right still holds
+            assert steps[("left", "hold")] is False
+            assert steps[("left", "torque_off")] is True
+            assert steps[("right", "hold")] is True
+    else:
+        # an unplugged bus cannot be made safe from the host: every motor is tried and
+        # reported (the servos' own Bus Watchdog stops them on real hardware)
+        assert set(safe["failures"]) == {"left", "right"}
+        assert {m for m, _ in steps} == {"left", "right"}
+
+
+def test_same_objects_work_again_after_the_fault_clears(tmp_path):
+    hand = SimulatedHand.vf_hand()
+    hand.at(FAULT_AT, hand.bus.disconnect)
+    with pytest.raises(DisconnectedError):
+        run(hand, tmp_path / "a.jsonl")
+    hand.bus.reconnect()
+    result = run(hand, tmp_path / "b.jsonl")
+    assert result.ticks == 100
+    assert read_run_log(tmp_path / "b.jsonl")[-1]["outcome"] == "ok"
+
+
+def test_keyboard_interrupt_mid_run(tmp_path):
+    hand = SimulatedHand.vf_hand()
+
+    def interrupt():
+        raise KeyboardInterrupt
+
+    calls = []
+
+    def tick(now):
+        calls.append(now)
+        if len(calls) == 30:
+            interrupt()
+        return None
+
+    path = tmp_path / "ki.jsonl"
+    hand.bus.set_torque(True)
+    with pytest.raises(KeyboardInterrupt):
+        with RunLog(path, clock=hand.clock) as log:
+            run_loop(
+                tick,
+                rate_hz=RATE,
+                duration=1.0,
+                clock=hand.clock,
+                sleep=hand.clock.sleep,
+                guard=SafeStateGuard(hand.bus, EndPolicy.TORQUE_OFF, log=log),
+                log=log,
+            )
+    records = read_run_log(path, strict=True)
+    assert [r["event"] for r in records][-4:] == ["fault", "safe_state", "loop_end", "end"]
+    assert records[-1]["outcome"] == "interrupted"
+    assert not any(hand.bus.true_state(n)["torque"] for n in hand.bus.motor_names)
+
+
+def test_one_motor_unreachable_during_safe_state_does_not_skip_the_other(tmp_path):
+    hand = SimulatedHand.vf_hand()
+
+    def fault():
+        hand.bus.set_hardware_error("right")
+        hand.bus.fail_next(1000, target="left")  # left stops answering as well
+
+    hand.at(FAULT_AT, fault)
+    path = tmp_path / "x.jsonl"
+    with pytest.raises((ServoHardwareError, CommTimeoutError)) as info:
+        run(hand, path, policy=EndPolicy.TORQUE_OFF)
+    safe = read_run_log(path)[-3]
+    assert set(safe["failures"]) == {"left"}
+    assert not hand.bus.true_state("right")["torque"]
+    assert "left" in "".join(info.value.__notes__)
+
+
+def test_loop_without_guard_or_log_and_arguments():
+    hand = SimulatedHand.vf_hand()
+    result = run_loop(
+        lambda now: None, rate_hz=50.0, duration=0.2, clock=hand.clock, sleep=hand.clock.sleep
+    )
+    assert result.ticks == 10
+    assert hand.clock() == pytest.approx(0.2)
+    with pytest.raises(ConfigurationError):
+        run_loop(lambda now: None, rate_hz=0.0, duration=1.0)
+
+
+def test_slow_tick_is_counted_as_overrun():
+    hand = SimulatedHand.vf_hand()
+
+    def slow(now):
+        hand.clock.sleep(0.025)
+
+    result = run_loop(slow, rate_hz=100.0, duration=0.1, clock=hand.clock, sleep=hand.clock.sleep)
+    assert result.ticks == 10
+    assert result.overruns > 0
+    assert result.max_lateness > 0.01
