@@ -468,9 +468,7 @@ class SerialBoard:
         if self._closed:
             raise CommunicationError("board is closed")
         if self._disconnected is not None:
-            raise DisconnectedError(
-                f"board disconnected ({self._disconnected}); call reconnect()"
-            )
+            raise DisconnectedError(f"board disconnected ({self._disconnected}); call reconnect()")
 
     def _lost(self, err: BaseException, during: str) -> DisconnectedError:
         self._disconnected = f"{during}: {err}"

@@ -232,6 +232,8 @@ def decode_frame(line: bytes) -> Frame:
     if star < 0 or len(raw) - star != 4:
         raise PacketError(f"line has no ' *CC' checksum trailer: {raw!r}")
     body, hex_cc = raw[:star], raw[star + 2 :]
+    if any(c not in b"0123456789ABCDEF" for c in hex_cc):
+        raise PacketError(f"checksum must be two upper-case hex digits: {raw!r}")
     try:
         text = body.decode("ascii")
         sent = int(hex_cc.decode("ascii"), 16)

@@ -1,0 +1,373 @@
+"""SerialBoard, the real pyserial driver, against the board emulator on a pty."""
+
+import os
+import termios
+import threading
+import time
+from dataclasses import dataclass
+
+import pytest
+
+serial = pytest.importorskip("serial")
+
+from ihmkit.errors import (  # noqa: E402
+    ChecksumError,
+    CommTimeoutError,
+    CommunicationError,
+    ConfigurationError,
+    DisconnectedError,
+    PacketError,
+    PortBusyError,
+    SafetyLimitError,
+)
+from ihmkit.hw.board import SerialBoard  # noqa: E402
+from ihmkit.hw.board_emulator import DEFAULT_IDENTITY, BoardEmulator  # noqa: E402
+from ihmkit.hw.interfaces import FrictionBoard, GripperBoard  # noqa: E402
+from ihmkit.state import Finger, Friction  # noqa: E402
+
+SWITCH = 0.05  # s, emulated friction-servo travel (the real one: about 0.5 s)
+REPLY = 0.2  # s, generous reply timeout for a loaded CI machine
+
+
+@dataclass
+class PortInfo:
+    """What serial.tools.list_ports reports, reduced to what reconnect() reads."""
+
+    device: str
+    serial_number: str | None
+
+
+class ManualClock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@pytest.fixture
+def emu():
+    with BoardEmulator(switch_time=SWITCH) as emulator:
+        yield emulator
+
+
+@pytest.fixture
+def board(emu):
+    with SerialBoard.open(emu.port, reply_timeout=REPLY, port_lister=list) as b:
+        yield b
+
+
+def test_implements_interfaces(board):
+    assert isinstance(board, FrictionBoard)
+    assert isinstance(board, GripperBoard)
+
+
+def test_open_handshakes_and_identifies(board):
+    assert board.identity == DEFAULT_IDENTITY
+    assert board.identify() == DEFAULT_IDENTITY
+    rtt = board.ping()
+    assert 0.0 < rtt < REPLY
+
+
+def test_friction_set_and_confirm(board, emu):
+    assert board.read_friction() == {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.HIGH}
+    start = time.monotonic()
+    board.set_friction(Finger.LEFT, Friction.LOW)
+    # The board only confirms once the servo has travelled.
+    assert time.monotonic() - start >= SWITCH * 0.9
+    assert emu.friction == {Finger.LEFT: Friction.LOW, Finger.RIGHT: Friction.HIGH}
+    board.set_friction(Finger.RIGHT, Friction.LOW)
+    board.set_friction(Finger.LEFT, Friction.HIGH)
+    assert board.read_friction() == {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.LOW}
+    # Re-sending the current surface is confirmed without waiting for a move.
+    start = time.monotonic()
+    board.set_friction(Finger.LEFT, Friction.HIGH)
+    assert time.monotonic() - start < SWITCH
+
+
+def test_slow_servo_late_replies_are_skipped(emu):
+    # The host gives up on each try before the servo has moved, re-sends, and must
+    # skip the late confirmations of earlier tries (their seq) to take its own.
+    emu.switch_time = 0.15
+    with SerialBoard.open(
+        emu.port, reply_timeout=0.06, switch_timeout=0.0, tries=10, port_lister=list
+    ) as b:
+        b.set_friction(Finger.RIGHT, Friction.LOW)
+        assert b.error_counts.get("CommTimeoutError", 0) >= 1
+        assert "PacketError" not in b.error_counts
+        assert b.read_friction()[Finger.RIGHT] is Friction.LOW
+
+
+def test_gripper_moves_with_speed_limit():
+    clock = ManualClock()
+    with BoardEmulator(gripper_speed=0.05, initial_separation=0.05, clock=clock) as emu:
+        with SerialBoard.open(emu.port, reply_timeout=REPLY, port_lister=list) as b:
+            assert b.read_separation() == pytest.approx((0.05, 0.0))
+            b.command_separation(0.03)
+            clock.now = 0.1
+            sep, rate = b.read_separation()
+            assert sep == pytest.approx(0.045, abs=1e-6)
+            assert rate == pytest.approx(-0.05, abs=1e-6)
+            b.stop()
+            clock.now = 1.0
+            assert b.read_separation() == pytest.approx((0.045, 0.0), abs=1e-6)
+            b.command_separation(0.06)
+            clock.now = 2.0
+            assert b.read_separation() == pytest.approx((0.06, 0.0), abs=1e-6)
+
+
+def test_gripper_limits(emu):
+    with SerialBoard.open(
+        emu.port, reply_timeout=REPLY, separation_range=(0.01, 0.08), port_lister=list
+    ) as b:
+        sent = len(emu.requests)
+        with pytest.raises(SafetyLimitError):
+            b.command_separation(0.09)  # refused before sending
+        with pytest.raises(ConfigurationError):
+            b.command_separation(-0.01)
+        assert len(emu.requests) == sent
+    with SerialBoard.open(emu.port, reply_timeout=REPLY, port_lister=list) as b:
+        with pytest.raises(SafetyLimitError, match="ERR 4"):
+            b.command_separation(0.2)  # refused by the board
+
+
+def test_no_gripper_fitted():
+    with BoardEmulator(gripper=False) as emu:
+        with SerialBoard.open(emu.port, reply_timeout=REPLY, port_lister=list) as b:
+            with pytest.raises(ConfigurationError, match="ERR 5"):
+                b.read_separation()
+            b.ping()  # the port is still usable
+
+
+@pytest.mark.parametrize(
+    ("inject", "error", "count_key"),
+    [
+        (lambda e, n: e.corrupt_replies(n, "checksum"), ChecksumError, "ChecksumError"),
+        (lambda e, n: e.corrupt_replies(n, "truncate"), PacketError, "PacketError"),
+        (lambda e, n: e.wrong_seq_replies(n), PacketError, "PacketError"),
+        (lambda e, n: e.drop_replies(n), CommTimeoutError, "CommTimeoutError"),
+    ],
+    ids=["garbled-checksum", "garbled-truncated", "wrong-seq", "timeout"],
+)
+def test_fault_is_retried_then_raised(emu, inject, error, count_key):
+    reply = 0.1
+    with SerialBoard.open(emu.port, reply_timeout=reply, tries=3, port_lister=list) as b:
+        inject(emu, 2)  # fewer faults than tries: the read succeeds
+        assert b.read_separation() == pytest.approx((0.05, 0.0))
+        assert b.error_counts[count_key] == 2
+
+        inject(emu, 3)  # as many faults as tries: typed error, in bounded time
+        start = time.monotonic()
+        with pytest.raises(error) as info:
+            b.read_separation()
+        elapsed = time.monotonic() - start
+        assert info.value.tries == 3
+        assert elapsed < 3 * reply + 1.0
+        # The fault has cleared: the same board object works again.
+        assert b.read_separation() == pytest.approx((0.05, 0.0))
+
+
+def test_vanish_mid_run_raises_disconnected_quickly(board, emu):
+    """A 100 Hz loop sees the adapter unplugged within a bounded time (< 0.2 s asserted)."""
+    vanished_at = []
+
+    def unplug():
+        emu.vanish()
+        vanished_at.append(time.monotonic())
+
+    timer = threading.Timer(0.15, unplug)
+    timer.start()
+    try:
+        deadline = time.monotonic() + 5.0
+        with pytest.raises(DisconnectedError):
+            while time.monotonic() < deadline:
+                board.read_separation()
+                time.sleep(0.01)
+        raised_at = time.monotonic()
+    finally:
+        timer.join()
+    assert raised_at - vanished_at[0] < 0.2
+    start = time.monotonic()
+    with pytest.raises(DisconnectedError):  # and stays disconnected, at once
+        board.ping()
+    assert time.monotonic() - start < 0.05
+
+
+def test_reset_then_wait_ready(board, emu):
+    board.set_friction(Finger.LEFT, Friction.LOW)
+    emu.reset(boot_time=0.6)
+    with pytest.raises(CommTimeoutError):  # deaf while booting
+        _ping_once(board)
+    start = time.monotonic()
+    ident = board.wait_ready(timeout=3.0)
+    assert ident == DEFAULT_IDENTITY
+    assert time.monotonic() - start < 3.0
+    assert board.resets == 1
+    # Power-up state: both surfaces high.
+    assert board.read_friction() == {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.HIGH}
+
+
+def _ping_once(board: SerialBoard) -> None:
+    tries, board.tries = board.tries, 1
+    try:
+        board.ping()
+    finally:
+        board.tries = tries
+
+
+def test_wait_ready_times_out(board):
+    start = time.monotonic()
+    with pytest.raises(CommTimeoutError, match="READY"):
+        board.wait_ready(timeout=0.1)
+    assert time.monotonic() - start < 1.0
+
+
+def test_reset_noticed_during_normal_traffic(board, emu):
+    emu.reset(boot_time=0.0)
+    assert emu.vanished.is_set() is False
+    deadline = time.monotonic() + 2.0
+    while board.resets == 0 and time.monotonic() < deadline:
+        board.ping()  # a READY before or during a transaction is noted, the ping succeeds
+    assert board.resets == 1
+
+
+def test_handshake_waits_for_ready_after_reset_on_open(emu):
+    emu.reset(boot_time=0.3)  # as if opening the port had reset the board
+    start = time.monotonic()
+    with SerialBoard.open(
+        emu.port, reply_timeout=0.1, handshake_timeout=3.0, port_lister=list
+    ) as b:
+        assert b.identity == DEFAULT_IDENTITY
+        assert b.resets == 1
+    assert time.monotonic() - start < 3.0
+
+
+def test_reconnect_by_usb_serial_number(emu):
+    ports = [PortInfo("/dev/ttyS0", None), PortInfo(emu.port, "A10KX9ZQ")]
+    with SerialBoard.open(emu.port, reply_timeout=REPLY, port_lister=lambda: list(ports)) as b:
+        assert b.usb_serial == "A10KX9ZQ"  # looked up from the lister at open
+        b.ping()
+        emu.vanish()
+        ports.pop()
+        with pytest.raises(DisconnectedError):
+            b.ping()
+        with pytest.raises(DisconnectedError, match="A10KX9ZQ"):
+            b.reconnect(timeout=0.1)  # not plugged back in yet
+        with BoardEmulator() as replugged:  # new tty path, same adapter
+            ports[:] = [PortInfo(replugged.port, "A10KX9ZQ"), PortInfo("/dev/ttyS0", None)]
+            assert b.reconnect(timeout=2.0) == replugged.port
+            assert b.ping() < REPLY
+            b.set_friction(Finger.RIGHT, Friction.LOW)
+            assert replugged.friction[Finger.RIGHT] is Friction.LOW
+
+
+def test_reconnect_needs_a_serial_number(board):
+    assert board.usb_serial is None  # a pty has none
+    with pytest.raises(ConfigurationError):
+        board.reconnect()
+
+
+def test_open_does_not_reset_the_board(emu):
+    seen = {}
+
+    class RecordingSerial(serial.Serial):
+        def open(self):
+            seen["dtr"], seen["rts"], seen["exclusive"] = self.dtr, self.rts, self.exclusive
+            super().open()
+
+    with SerialBoard.open(emu.port, serial_factory=RecordingSerial, port_lister=list) as b:
+        assert seen == {"dtr": False, "rts": False, "exclusive": True}
+        cflag = termios.tcgetattr(b.port.fileno())[2]
+        assert cflag & termios.HUPCL == 0  # closing will not drop DTR either
+    assert emu.resets == 0
+
+
+def test_port_is_exclusive(board, emu):
+    with pytest.raises(PortBusyError):
+        SerialBoard.open(emu.port, port_lister=list)
+    board.ping()
+
+
+def test_missing_port_is_named():
+    with pytest.raises(DisconnectedError, match="ihmkit-no-such-port"):
+        SerialBoard.open("/dev/ihmkit-no-such-port", port_lister=list)
+
+
+def test_close_is_idempotent(board):
+    board.close()
+    board.close()
+    with pytest.raises(CommunicationError, match="closed"):
+        board.ping()
+
+
+class _InterruptOnce:
+    """Wraps a port: the first write goes out, then a KeyboardInterrupt hits."""
+
+    def __init__(self, port):
+        self._port = port
+        self.armed = True
+
+    def write(self, data):
+        n = self._port.write(data)
+        if self.armed:
+            self.armed = False
+            raise KeyboardInterrupt
+        return n
+
+    def __getattr__(self, name):
+        return getattr(self._port, name)
+
+    def __setattr__(self, name, value):
+        if name in ("_port", "armed"):
+            object.__setattr__(self, name, value)
+        else:
+            setattr(self._port, name, value)
+
+
+def test_usable_after_interrupt_mid_transaction(emu):
+    port = serial.Serial(emu.port, 57600, timeout=0.01)
+    wrapped = _InterruptOnce(port)
+    with SerialBoard(wrapped, reply_timeout=REPLY) as b:
+        with pytest.raises(KeyboardInterrupt):
+            b.read_separation()
+        # The interrupted request's reply arrives late; the next transaction skips it.
+        for _ in range(5):
+            assert b.read_separation() == pytest.approx((0.05, 0.0))
+        assert "PacketError" not in b.error_counts
+
+
+def test_threads_share_the_board(board):
+    errors = []
+
+    def work(call):
+        try:
+            for _ in range(30):
+                call()
+        except Exception as err:  # pragma: no cover - reported below
+            errors.append(err)
+
+    threads = [
+        threading.Thread(target=work, args=(board.ping,)),
+        threading.Thread(target=work, args=(board.read_separation,)),
+        threading.Thread(target=work, args=(board.read_friction,)),
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=20)
+    assert not errors
+    assert not board.error_counts
+
+
+def test_emulator_closes_cleanly():
+    before = set(os.listdir("/proc/self/fd")) if os.path.isdir("/proc/self/fd") else None
+    threads = threading.active_count()
+    emu = BoardEmulator()
+    b = SerialBoard.open(emu.port, port_lister=list)
+    b.ping()
+    b.close()
+    emu.close()
+    emu.close()
+    assert threading.active_count() == threads
+    if before is not None:
+        assert set(os.listdir("/proc/self/fd")) == before
