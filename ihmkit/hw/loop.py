@@ -39,7 +39,10 @@ class LoopResult:
     start, end : float
         Clock times of the first tick and of the loop's end, s.
     overruns : int
-        Ticks that started later than one period after their schedule.
+        Times a tick started a whole period or more behind its schedule.
+    skipped : int
+        Ticks dropped to catch up after overruns (the loop never runs a burst of late
+        ticks back to back; ``ticks + skipped`` is the scheduled number).
     max_lateness : float
         Largest delay of a tick behind its schedule, s.
     """
@@ -48,6 +51,7 @@ class LoopResult:
     start: float
     end: float
     overruns: int
+    skipped: int
     max_lateness: float
 
 
@@ -103,6 +107,7 @@ def run_loop(
     start = float(clock())
     ticks = 0
     overruns = 0
+    skipped = 0
     max_lateness = 0.0
 
     def write(record: dict[str, Any]) -> None:
@@ -113,7 +118,8 @@ def run_loop(
     try:
         with guard if guard is not None else contextlib.nullcontext():
             try:
-                for k in range(n_ticks):
+                k = 0
+                while k < n_ticks:
                     due = start + k * period
                     now = float(clock())
                     if now < due:
@@ -121,14 +127,21 @@ def run_loop(
                         now = float(clock())
                     lateness = now - due
                     max_lateness = max(max_lateness, lateness)
-                    if lateness > period:
+                    if lateness >= period:  # missed whole periods: skip them, never burst
+                        missed = int(lateness // period)
                         overruns += 1
+                        skipped += min(missed, n_ticks - k)
+                        k += missed
+                        if k >= n_ticks:
+                            break
+                        due = start + k * period
                     if watchdog is not None:
                         watchdog.check(now)
                     record = tick_fn(now)
                     ticks += 1
                     if log_ticks:
                         write({"event": "tick", "k": k, "time": now, **(record or {})})
+                    k += 1
                 end = start + n_ticks * period
                 now = float(clock())
                 if now < end:
@@ -149,11 +162,16 @@ def run_loop(
         error = err
         raise
     finally:
-        end_record: dict[str, Any] = {"event": "loop_end", "ticks": ticks}
+        end_record: dict[str, Any] = {
+            "event": "loop_end",
+            "ticks": ticks,
+            "overruns": overruns,
+            "skipped": skipped,
+        }
         if error is None:
             end_record["outcome"] = "ok"
         else:
             end_record.update(outcome="fault", error_type=type(error).__name__, message=str(error))
         with contextlib.suppress(Exception):
             write(end_record)
-    return LoopResult(ticks, start, float(clock()), overruns, max_lateness)
+    return LoopResult(ticks, start, float(clock()), overruns, skipped, max_lateness)

@@ -72,6 +72,7 @@ def test_clean_run(tmp_path):
     assert result.ticks == 100
     assert result.end == pytest.approx(1.0)
     assert result.overruns == 0
+    assert result.skipped == 0
     records = read_run_log(tmp_path / "ok.jsonl")
     events = [r["event"] for r in records]
     assert events == ["start"] + ["tick"] * 100 + ["safe_state", "loop_end", "end"]
@@ -214,7 +215,18 @@ def test_slow_tick_is_counted_as_overrun():
     def slow(now):
         hand.clock.sleep(0.025)
 
-    result = run_loop(slow, rate_hz=100.0, duration=0.1, clock=hand.clock, sleep=hand.clock.sleep)
-    assert result.ticks == 10
+    starts = []
+
+    def slow_logged(now):
+        starts.append(now)
+        slow(now)
+
+    result = run_loop(
+        slow_logged, rate_hz=100.0, duration=0.1, clock=hand.clock, sleep=hand.clock.sleep
+    )
     assert result.overruns > 0
+    assert result.ticks + result.skipped == 10
     assert result.max_lateness > 0.01
+    # late ticks are skipped, never run back to back
+    assert all(b - a >= 0.025 - 1e-9 for a, b in zip(starts, starts[1:], strict=False))
+    assert hand.clock() >= 0.1

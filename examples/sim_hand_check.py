@@ -1,0 +1,152 @@
+"""Check a VF hand end to end in simulation: fingers, friction surfaces, pose, safety, log.
+
+Assembles a simulated variable-friction hand (servos ``left``/``right``, a friction
+board, a camera pose source), runs a 100 Hz loop that cycles the three friction modes
+of the VF paper and swings the fingers, writes a JSON-lines run log and prints a
+summary. The end policy (current-limited hold) is applied however the run ends.
+
+Usage::
+
+    python examples/sim_hand_check.py --log run.jsonl --duration 5
+
+All hardware is built in :func:`build_hand`; a ``--real`` flag will construct the
+Dynamixel bus, the serial friction board and the camera there once their drivers land.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from ihmkit.hw.interfaces import FrictionBoard, PoseSource, ServoBus
+from ihmkit.hw.loop import run_loop
+from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog, read_run_log
+from ihmkit.hw.sim import SimulatedHand
+from ihmkit.state import Finger, Friction, FrictionMode
+
+RATE_HZ = 100.0
+MODE_PERIOD = 1.5  # s between friction-mode changes
+MODES = (FrictionMode.SLIDE_ON_RIGHT, FrictionMode.SLIDE_ON_LEFT, FrictionMode.ROTATE)
+CENTRE_DEG = {"left": 110.0, "right": 70.0}
+SWING = math.radians(8.0)
+
+
+@dataclass
+class Hand:
+    """What the loop needs of a hand, real or simulated."""
+
+    bus: ServoBus
+    friction_board: FrictionBoard
+    pose_source: PoseSource
+    clock: Callable[[], float]
+    sleep: Callable[[float], None]
+
+    def close(self) -> None:
+        for device in (self.pose_source, self.friction_board, self.bus):
+            device.close()
+
+
+def build_hand(args: argparse.Namespace) -> Hand:
+    """Construct the hand: today a simulated VF hand (real hardware arrives later)."""
+    sim = SimulatedHand.vf_hand(seed=args.seed, pose_noise=(2e-4, 2e-4, 2e-3))
+    return Hand(sim.bus, sim.friction_board, sim.pose_source, sim.clock, sim.clock.sleep)
+
+
+def set_mode(board: FrictionBoard, mode: FrictionMode) -> None:
+    """Switch the surfaces, raising before lowering so the object is never on {low, low}."""
+    wanted = {Finger.LEFT: mode.left, Finger.RIGHT: mode.right}
+    order = sorted(wanted, key=lambda f: wanted[f] is not Friction.HIGH)
+    for finger in order:
+        board.set_friction(finger, wanted[finger])
+
+
+def make_tick(hand: Hand, watchdog: Watchdog, start: float):
+    state = {"mode": None}
+
+    def tick(now: float) -> dict:
+        t = now - start
+        mode = MODES[int(t // MODE_PERIOD) % len(MODES)]
+        if mode != state["mode"]:
+            set_mode(hand.friction_board, mode)
+            state["mode"] = mode
+        positions = hand.bus.read_positions()
+        stamped = hand.pose_source.latest()
+        watchdog.feed(stamped.stamp)
+        swing = SWING * math.sin(2.0 * math.pi * 0.5 * t)
+        goals = {n: math.radians(CENTRE_DEG[n]) + swing for n in ("left", "right")}
+        hand.bus.write_goal_positions(goals)
+        return {"mode": mode, "positions": positions, "goals": goals, "pose": stamped.pose}
+
+    return tick
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--log", default="sim_hand_check.jsonl", help="run log path (JSON lines)")
+    parser.add_argument("--duration", type=float, default=5.0, help="run length, s")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the simulated noise")
+    args = parser.parse_args(argv)
+
+    hand = build_hand(args)
+    wall0 = time.perf_counter()
+    error: BaseException | None = None
+    try:
+        with RunLog(args.log, clock=hand.clock) as log:
+            log.event("config", duration=args.duration, rate_hz=RATE_HZ, seed=args.seed)
+            hand.bus.set_torque(True)
+            watchdog = Watchdog(0.2, clock=hand.clock, name="object pose")
+            guard = SafeStateGuard(
+                hand.bus,
+                EndPolicy.HOLD,
+                log=log,
+                hold_current=0.5,
+                clock=hand.clock,
+                sleep=hand.sleep,
+            )
+            result = run_loop(
+                make_tick(hand, watchdog, hand.clock()),
+                rate_hz=RATE_HZ,
+                duration=args.duration,
+                clock=hand.clock,
+                sleep=hand.sleep,
+                watchdog=watchdog,
+                guard=guard,
+                log=log,
+            )
+    except Exception as err:  # report it after the log is complete
+        error = err
+    finally:
+        hand.close()
+    wall = time.perf_counter() - wall0
+
+    records = read_run_log(args.log)
+    ticks = [r for r in records if r["event"] == "tick"]
+    switches = sum(1 for a, b in zip(ticks, ticks[1:], strict=False) if a["mode"] != b["mode"])
+    print(f"run log      {args.log} ({len(records)} records)")
+    if error is not None:
+        print(f"outcome      FAULT {type(error).__name__}: {error}")
+        return 1
+    pose = ticks[-1]["pose"] if ticks else None
+    print("outcome      ok")
+    print(
+        f"ticks        {result.ticks} at {RATE_HZ:.0f} Hz "
+        f"({result.skipped} skipped behind {result.overruns} friction-switch overruns)"
+    )
+    print(f"sim time     {result.end - result.start:.2f} s in {wall:.2f} s of wall time")
+    last = ticks[-1]["mode"] if ticks else None
+    last_text = "-" if last is None else f"{{{last['left']}, {last['right']}}}"
+    print(f"mode changes {switches} after the first, last mode {last_text}")
+    if pose is not None:
+        print(
+            f"final pose   x={pose['x'] * 1e3:.1f} mm y={pose['y'] * 1e3:.1f} mm "
+            f"theta={math.degrees(pose['theta']):.1f} deg"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
