@@ -226,6 +226,33 @@ class VFGrasp:
             theta = th_r - f.right_angle[k]
         return Pose2D(x, y, wrap_angle(theta))
 
+    def pose_array(self, d_left, d_right, face, flat_on: Finger | str = Finger.LEFT) -> np.ndarray:
+        """Vectorised :meth:`pose`: ``[x, y, theta]`` of many states, shape (..., 3).
+
+        Rows of infeasible states are NaN (no error is raised here).
+        """
+        flat_on = as_finger(flat_on)
+        c = self.solve(d_left, d_right, face, flat_on)
+        dl, dr, k = np.broadcast_arrays(
+            np.asarray(d_left, dtype=float), np.asarray(d_right, dtype=float), np.asarray(face)
+        )
+        k = self._face_index(k)
+        f, fw = self.faces, self.hand.pad_thickness
+        if flat_on is Finger.LEFT:
+            s, a, th = dl + f.b_left[k], fw + f.a_left[k], c.theta_left
+            x = s * np.cos(th) + a * np.sin(th)
+            y = s * np.sin(th) - a * np.cos(th)
+            theta = th + f.alpha[k]
+        else:
+            s, a, th = dr + f.b_right[k], fw + f.a_right[k], c.theta_right
+            x = self.hand.palm_width + s * np.cos(th) - a * np.sin(th)
+            y = s * np.sin(th) + a * np.cos(th)
+            theta = th - f.right_angle[k]
+        theta = (theta + math.pi) % _TWO_PI - math.pi
+        out = np.stack([x, y, theta], axis=-1)
+        out[~c.feasible] = np.nan
+        return out
+
     def finger_state(
         self, pose: Pose2D, flat_on: Finger | str = Finger.LEFT, tol: float = 1e-6
     ) -> FingerSpaceState:
@@ -335,6 +362,8 @@ class VFGrasp:
         return None
 
     def _face_index(self, face):
+        if type(face) is int and 0 <= face < self.n_faces:
+            return face
         arr = np.asarray(face)
         if arr.dtype.kind not in "iu" or np.any(arr < 0) or np.any(arr >= self.n_faces):
             raise InfeasibleStateError(

@@ -1,0 +1,472 @@
+"""The variable-friction hand's planning domain (VF paper, Sec. 2 "WIHM Planner").
+
+State ``s = (d_L, d_R, alpha)`` on a lattice of contact distances (default 1 mm)
+and faces. Six actions:
+
+==================  ============  =========================================
+action              mode          effect
+==================  ============  =========================================
+``slide_left_up``   {low, high}   ``d_L += res`` (object flat on the right)
+``slide_left_down`` {low, high}   ``d_L -= res``
+``slide_right_up``  {high, low}   ``d_R += res`` (object flat on the left)
+``slide_right_down`` {high, low}  ``d_R -= res``
+``rotate_cw``       {high, high}  face k -> k-1 (see :mod:`ihmkit.kinematics`)
+``rotate_ccw``      {high, high}  face k -> k+1
+==================  ============  =========================================
+
+A slide is allowed when both of its end states close with the object flat on the
+holding finger; a rotation when :func:`ihmkit.kinematics.rotation_feasible` holds
+(its contact offsets snapped to the lattice). Feasibility is computed once per
+hand, object and resolution, vectorised, and cached as successor lists.
+
+Step cost is the contact travel in metres (``res`` per slide, ``|dd_L| + |dd_R|``
+per rotation, plus an optional ``rotation_cost``); the heuristic is the larger of
+the Manhattan distance in ``(d_L, d_R)`` and the fewest turns to the goal face
+times the cheapest turn's travel, plus the turns' ``rotation_cost``. It is
+admissible and consistent, so ``epsilon = beta = 1`` plans are optimal.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ihmkit._validation import check_scalar
+from ihmkit.errors import ConfigurationError, InfeasibleStateError, NoPathError
+from ihmkit.kinematics import VFGrasp
+from ihmkit.search._anytime import anytime_search
+from ihmkit.search._core import best_first_search, check_weights
+from ihmkit.state import Finger, FingerSpaceState, FrictionMode, Pose2D
+
+__all__ = ["ACTIONS", "ViaPoint", "Plan", "VFLattice", "VFPlanner"]
+
+ACTIONS = (
+    "slide_left_up",
+    "slide_left_down",
+    "slide_right_up",
+    "slide_right_down",
+    "rotate_cw",
+    "rotate_ccw",
+)
+SLIDE_LEFT_UP, SLIDE_LEFT_DOWN, SLIDE_RIGHT_UP, SLIDE_RIGHT_DOWN, ROTATE_CW, ROTATE_CCW = range(6)
+
+MODES = (
+    FrictionMode.SLIDE_ON_LEFT,
+    FrictionMode.SLIDE_ON_LEFT,
+    FrictionMode.SLIDE_ON_RIGHT,
+    FrictionMode.SLIDE_ON_RIGHT,
+    FrictionMode.ROTATE,
+    FrictionMode.ROTATE,
+)
+# The finger the object lies flat on (sticks to) during each action.
+FLAT_ON = (Finger.RIGHT, Finger.RIGHT, Finger.LEFT, Finger.LEFT, Finger.LEFT, Finger.LEFT)
+
+
+class VFLattice:
+    """Feasibility and successor lists of one hand, object and resolution.
+
+    Node index ``n = (face * M + i) * M + j`` for ``d_L = lo + i * res`` and
+    ``d_R = lo + j * res``.
+    """
+
+    def __init__(self, grasp: VFGrasp, resolution: float = 0.001, rotation_cost: float = 0.0):
+        if not isinstance(grasp, VFGrasp):
+            raise ConfigurationError(f"grasp must be a VFGrasp, got {grasp!r}")
+        self.grasp = grasp
+        self.resolution = res = check_scalar("resolution", resolution, positive=True)
+        self.rotation_cost = check_scalar("rotation_cost", rotation_cost, nonnegative=True)
+        lo, hi = grasp.hand.contact_range
+        m = int(math.floor((hi - lo) / res + 1e-9)) + 1
+        if m < 2:
+            raise ConfigurationError(
+                f"resolution {res!r} m is coarser than the contact range {grasp.hand.contact_range}"
+            )
+        if m > 2001:
+            raise ConfigurationError(
+                f"resolution {res!r} m makes a {m} x {m} lattice; use >= 0.05 mm"
+            )
+        self.m = m
+        self.k = k = grasp.n_faces
+        self.d = lo + res * np.arange(m)
+        dl, dr = np.meshgrid(self.d, self.d, indexing="ij")
+        faces = np.arange(k)[:, None, None]
+        self.flat_left = grasp.solve(dl[None], dr[None], faces, Finger.LEFT).feasible
+        self.flat_right = grasp.solve(dl[None], dr[None], faces, Finger.RIGHT).feasible
+        self.feasible = self.flat_left | self.flat_right
+        f = grasp.faces
+        self.cw_di = np.rint(f.length / res).astype(int)
+        self.cw_dj = np.rint(f.below_v / res).astype(int)
+        self.snap_error = float(
+            max(
+                np.abs(self.cw_di * res - f.length).max(),
+                np.abs(self.cw_dj * res - f.below_v).max(),
+            )
+        )
+        self.cw_ok = self._rotation_table()
+        self.successors = self._successor_lists()
+        travel = (self.cw_di + self.cw_dj) * res
+        self.min_turn_travel = (
+            float(travel[f.cw_consistent].min()) if f.cw_consistent.any() else 0.0
+        )
+
+    # -- indexing ---------------------------------------------------------------
+    def index(self, state: FingerSpaceState) -> int:
+        """Lattice node of ``state``; raises if it is off the lattice or outside the workspace."""
+        lo, hi = self.grasp.hand.contact_range
+        res = self.resolution
+        ij = []
+        for name, d in (("d_left", state.d_left), ("d_right", state.d_right)):
+            if not lo - 1e-9 <= d <= hi + 1e-9:
+                raise InfeasibleStateError(
+                    f"{name}={d:.6g} m is outside the workspace (contact range [{lo:g}, {hi:g}] m)"
+                )
+            i = int(round((d - lo) / res))
+            if i >= self.m or abs(lo + i * res - d) > res * 1e-6 + 1e-12:
+                raise InfeasibleStateError(
+                    f"{name}={d:.6g} m is not on the {res * 1e3:g} mm lattice from {lo:g} m"
+                )
+            ij.append(i)
+        face = self.grasp._face_index(state.face)
+        return (face * self.m + ij[0]) * self.m + ij[1]
+
+    def state(self, node: int) -> FingerSpaceState:
+        """The :class:`FingerSpaceState` of lattice node ``node``."""
+        face, rest = divmod(int(node), self.m * self.m)
+        i, j = divmod(rest, self.m)
+        return FingerSpaceState(float(self.d[i]), float(self.d[j]), face)
+
+    def snap(self, state: FingerSpaceState) -> FingerSpaceState:
+        """The lattice state nearest ``state`` (distances rounded to the resolution)."""
+        lo, res = self.grasp.hand.contact_range[0], self.resolution
+        snapped = [lo + round((d - lo) / res) * res for d in (state.d_left, state.d_right)]
+        return FingerSpaceState(snapped[0], snapped[1], state.face)
+
+    # -- construction -------------------------------------------------------------
+    def _rotation_table(self) -> np.ndarray:
+        k, m = self.k, self.m
+        ok = np.zeros((k, m, m), dtype=bool)
+        consistent = self.grasp.faces.cw_consistent
+        for face in range(k):
+            if not consistent[face]:
+                continue
+            di, dj = self.cw_di[face], self.cw_dj[face]
+            if di >= m or dj >= m:
+                continue
+            nxt = (face - 1) % k
+            # start (face, i, j) -> end (nxt, i + di, j - dj)
+            start = self.flat_left[face, : m - di, dj:]
+            end = self.flat_left[nxt, di:, : m - dj]
+            ok[face, : m - di, dj:] = start & end
+        return ok
+
+    def _successor_lists(self) -> list[list[tuple[int, int, float]]]:
+        k, m, res = self.k, self.m, self.resolution
+        idx = np.arange(k * m * m).reshape(k, m, m)
+        fl, fr = self.flat_left, self.flat_right
+        src, dst, act, cost = [], [], [], []
+
+        def add(mask, s, d, a, c):
+            src.append(s[mask])
+            dst.append(d[mask])
+            act.append(np.full(int(mask.sum()), a))
+            cost.append(np.broadcast_to(c, s.shape)[mask].astype(float))
+
+        both_r = fr[:, :-1, :] & fr[:, 1:, :]
+        add(both_r, idx[:, :-1, :], idx[:, 1:, :], SLIDE_LEFT_UP, res)
+        add(both_r, idx[:, 1:, :], idx[:, :-1, :], SLIDE_LEFT_DOWN, res)
+        both_l = fl[:, :, :-1] & fl[:, :, 1:]
+        add(both_l, idx[:, :, :-1], idx[:, :, 1:], SLIDE_RIGHT_UP, res)
+        add(both_l, idx[:, :, 1:], idx[:, :, :-1], SLIDE_RIGHT_DOWN, res)
+        for face in range(k):
+            di, dj = self.cw_di[face], self.cw_dj[face]
+            if di >= m or dj >= m:
+                continue
+            nxt = (face - 1) % k
+            ok = self.cw_ok[face, : m - di, dj:]
+            a_idx, b_idx = idx[face, : m - di, dj:], idx[nxt, di:, : m - dj]
+            c = (di + dj) * res + self.rotation_cost
+            add(ok, a_idx, b_idx, ROTATE_CW, c)
+            add(ok, b_idx, a_idx, ROTATE_CCW, c)
+        src_a, dst_a = np.concatenate(src), np.concatenate(dst)
+        act_a, cost_a = np.concatenate(act), np.concatenate(cost)
+        order = np.lexsort((act_a, src_a))
+        src_a, dst_a, act_a, cost_a = src_a[order], dst_a[order], act_a[order], cost_a[order]
+        edges = list(zip(dst_a.tolist(), act_a.tolist(), cost_a.tolist(), strict=True))
+        bounds = np.searchsorted(src_a, np.arange(k * m * m + 1)).tolist()
+        return [edges[bounds[n] : bounds[n + 1]] for n in range(k * m * m)]
+
+    def heuristic_table(self, goal: int) -> list[float]:
+        """Admissible, consistent cost-to-go from every node to ``goal``, as a list."""
+        k, m, res = self.k, self.m, self.resolution
+        gk, rest = divmod(goal, m * m)
+        gi, gj = divmod(rest, m)
+        i = np.abs(np.arange(m) - gi)[:, None]
+        j = np.abs(np.arange(m) - gj)[None, :]
+        manhattan = (i + j) * res
+        faces = np.arange(k)
+        turns = np.minimum((faces - gk) % k, (gk - faces) % k).astype(float)[:, None, None]
+        h = np.maximum(manhattan[None], turns * self.min_turn_travel) + turns * self.rotation_cost
+        return h.ravel().tolist()
+
+
+@dataclass(frozen=True, slots=True)
+class ViaPoint:
+    """The end of a run of one action: what the hybrid controller tracks."""
+
+    action: str
+    mode: FrictionMode
+    steps: int
+    state: FingerSpaceState
+    pose: Pose2D
+
+
+@dataclass(frozen=True, slots=True)
+class Plan:
+    """A plan from a start to a goal state.
+
+    ``poses[i]`` is the object pose at ``states[i]`` with the object flat on the
+    finger of the action that reached it (the first action's for ``states[0]``).
+    ``path_length_m`` sums the object centre's straight moves, each pair of poses
+    taken in the mode of the action between them. ``switches`` counts friction-mode
+    changes between consecutive actions.
+    """
+
+    actions: tuple[str, ...]
+    states: tuple[FingerSpaceState, ...]
+    poses: tuple[Pose2D, ...]
+    via_points: tuple[ViaPoint, ...]
+    cost: float
+    switches: int
+    path_length_m: float
+    expansions: int
+    plan_time_s: float
+    epsilon: float
+    beta: float
+
+    def to_dict(self) -> dict:
+        """A JSON-ready summary (lengths in m, orientations in degrees)."""
+        return {
+            "found": True,
+            "cost": self.cost,
+            "expansions": self.expansions,
+            "actions": list(self.actions),
+            "states": [
+                [s.d_left, s.d_right, round(math.degrees(self._alpha[s.face]), 9)]
+                for s in self.states
+            ],
+            "poses": [[p.x, p.y, math.degrees(p.theta)] for p in self.poses],
+            "via_points": [
+                {
+                    "action": v.action,
+                    "mode": str(v.mode),
+                    "steps": v.steps,
+                    "state": [v.state.d_left, v.state.d_right, v.state.face],
+                }
+                for v in self.via_points
+            ],
+            "switches": self.switches,
+            "path_length_m": self.path_length_m,
+            "plan_time_s": self.plan_time_s,
+            "epsilon": self.epsilon,
+            "beta": self.beta,
+        }
+
+    _alpha: tuple[float, ...] = ()
+
+
+class VFPlanner:
+    """Plans friction-mode action sequences for a VF grasp (VF paper, Eqs. 3-6).
+
+    Parameters
+    ----------
+    grasp : VFGrasp
+        Hand and object.
+    resolution : float
+        Lattice spacing of ``d_L`` and ``d_R``, m (default 1 mm, the lab's slide step).
+    rotation_cost : float
+        Extra cost of each rotation on top of its contact travel, m-equivalent.
+    """
+
+    def __init__(self, grasp: VFGrasp, resolution: float = 0.001, rotation_cost: float = 0.0):
+        self.lattice = VFLattice(grasp, resolution, rotation_cost)
+        self.grasp = grasp
+
+    # -- queries -------------------------------------------------------------------
+    def node(self, target: FingerSpaceState | Pose2D, label: str) -> int:
+        """Lattice node of a start or goal given as a finger-space state or a pose."""
+        if isinstance(target, Pose2D):
+            target = self._state_from_pose(target, label)
+        if not isinstance(target, FingerSpaceState):
+            raise InfeasibleStateError(
+                f"{label} must be a FingerSpaceState or a Pose2D, got {target!r}"
+            )
+        try:
+            n = self.lattice.index(target)
+        except InfeasibleStateError as err:
+            raise InfeasibleStateError(f"{label}: {err}") from err
+        face, rest = divmod(n, self.lattice.m**2)
+        i, j = divmod(rest, self.lattice.m)
+        if not self.lattice.feasible[face, i, j]:
+            reasons = "; ".join(
+                msg for side in Finger if (msg := self.grasp._violation(target, side)) is not None
+            )
+            raise InfeasibleStateError(f"{label} {target} is infeasible: {reasons}")
+        return n
+
+    def _state_from_pose(self, pose: Pose2D, label: str) -> FingerSpaceState:
+        errors = []
+        for side in Finger:
+            try:
+                return self.lattice.snap(self.grasp.finger_state(pose, side, tol=1e-4))
+            except InfeasibleStateError as err:
+                errors.append(str(err))
+        raise InfeasibleStateError(f"{label} pose {pose} is not reachable: {' / '.join(errors)}")
+
+    def plan(
+        self,
+        start: FingerSpaceState | Pose2D,
+        goal: FingerSpaceState | Pose2D,
+        *,
+        epsilon: float = 2.0,
+        beta: float = 0.1,
+        max_expansions: int | None = None,
+        time_budget: float | None = None,
+    ) -> Plan:
+        """Plan from ``start`` to ``goal``; raises :class:`NoPathError` when there is none.
+
+        Parameters
+        ----------
+        start, goal : FingerSpaceState or Pose2D
+            Lattice states (or poses, snapped to the lattice).
+        epsilon : float
+            Heuristic weight (Eq. 6), ``>= 1``.
+        beta : float
+            Parent-action discount (Eqs. 4-5), ``0 < beta <= 1``.
+        max_expansions, time_budget : optional
+            Search limits; hitting one raises :class:`NoPathError` saying which.
+        """
+        t0 = time.perf_counter()
+        eps, b = check_weights(epsilon, beta)
+        s, g = self.node(start, "start"), self.node(goal, "goal")
+        h = self.lattice.heuristic_table(g)
+        res = best_first_search(
+            s,
+            self.lattice.successors.__getitem__,
+            g.__eq__,
+            h.__getitem__,
+            epsilon=eps,
+            beta=b,
+            max_expansions=max_expansions,
+            time_budget=time_budget,
+        )
+        if not res.found:
+            what = {
+                "exhausted": "the goal is unreachable from the start",
+                "max_expansions": f"max_expansions={max_expansions} reached",
+                "time_budget": f"time_budget={time_budget} s spent",
+            }[res.reason]
+            raise NoPathError(
+                f"no plan from {self.lattice.state(s)} to {self.lattice.state(g)}: {what} "
+                f"after {res.expansions} expansions",
+                reason=res.reason,
+                expansions=res.expansions,
+            )
+        return self._plan_from(res.path, res.actions, res.cost, res.expansions, t0, eps, b)
+
+    def plan_anytime(
+        self,
+        start,
+        goal,
+        *,
+        epsilons=(5.0, 3.0, 2.0, 1.5, 1.2, 1.0),
+        beta: float = 1.0,
+        time_budget: float = 0.1,
+    ) -> list[tuple[Plan, float | None]]:
+        """Improving plans ``(plan, suboptimality bound)``; the last is the best.
+
+        Raises :class:`NoPathError` when not even a first plan was found in time.
+        """
+        t0 = time.perf_counter()
+        s, g = self.node(start, "start"), self.node(goal, "goal")
+        problem = _Problem(self.lattice, g)
+        out = anytime_search(problem, s, epsilons=epsilons, beta=beta, time_budget=time_budget)
+        if not out.improvements:
+            raise NoPathError(
+                f"no plan within {time_budget} s ({out.expansions} expansions)",
+                reason="time_budget" if out.elapsed_s >= time_budget else "exhausted",
+                expansions=out.expansions,
+            )
+        return [
+            (
+                self._plan_from(
+                    imp.result.path,
+                    imp.result.actions,
+                    imp.cost,
+                    imp.expansions,
+                    t0,
+                    imp.epsilon,
+                    beta,
+                    elapsed=imp.elapsed_s,
+                ),
+                imp.bound,
+            )
+            for imp in out.improvements
+        ]
+
+    def problem(self, goal: FingerSpaceState | Pose2D):
+        """The domain as a :class:`ihmkit.search.Problem` over lattice node ints."""
+        return _Problem(self.lattice, self.node(goal, "goal"))
+
+    # -- results -------------------------------------------------------------------
+    def _plan_from(self, path, actions, cost, expansions, t0, eps, beta, elapsed=None) -> Plan:
+        lat, grasp = self.lattice, self.grasp
+        states = tuple(lat.state(n) for n in path)
+        dl = np.array([s.d_left for s in states])
+        dr = np.array([s.d_right for s in states])
+        face = np.array([s.face for s in states])
+        by_side = {side: grasp.pose_array(dl, dr, face, side) for side in Finger}
+        flat = [FLAT_ON[actions[0]] if actions else Finger.LEFT]
+        flat += [FLAT_ON[a] for a in actions]
+        if not actions and not grasp.is_feasible(states[0], Finger.LEFT):
+            flat = [Finger.RIGHT]
+        poses = tuple(Pose2D(*by_side[f][i]) for i, f in enumerate(flat))
+        length = 0.0
+        for i, a in enumerate(actions):
+            xy = by_side[FLAT_ON[a]]
+            length += math.hypot(*(xy[i + 1, :2] - xy[i, :2]))
+        switches = sum(MODES[a] != MODES[b] for a, b in zip(actions, actions[1:], strict=False))
+        vias = []
+        for i, a in enumerate(actions):
+            if i + 1 == len(actions) or actions[i + 1] != a:
+                steps = i + 1 - sum(v.steps for v in vias)
+                vias.append(ViaPoint(ACTIONS[a], MODES[a], steps, states[i + 1], poses[i + 1]))
+        took = time.perf_counter() - t0 if elapsed is None else elapsed
+        return Plan(
+            actions=tuple(ACTIONS[a] for a in actions),
+            states=states,
+            poses=poses,
+            via_points=tuple(vias),
+            cost=float(cost),
+            switches=int(switches),
+            path_length_m=float(length),
+            expansions=int(expansions),
+            plan_time_s=float(took),
+            epsilon=float(eps),
+            beta=float(beta),
+            _alpha=tuple(float(a) for a in grasp.faces.alpha),
+        )
+
+
+class _Problem:
+    """:class:`ihmkit.search.Problem` view of a lattice and a goal node."""
+
+    def __init__(self, lattice: VFLattice, goal: int):
+        self.goal = goal
+        self.successors = lattice.successors.__getitem__
+        self.heuristic = lattice.heuristic_table(goal).__getitem__
+
+    def is_goal(self, node: int) -> bool:
+        return node == self.goal
