@@ -1,0 +1,377 @@
+"""A planar object pose source from ArUco markers seen by a camera (``vision`` extra).
+
+:class:`ArucoPoseSource` implements :class:`~ihmkit.hw.interfaces.PoseSource`. Each
+frame from an injected frame source is searched for known markers
+(``cv2.aruco.ArucoDetector``, sub-pixel corners); each marker's 3D pose in the camera
+comes from ``cv2.solvePnP`` on its four corners with ``SOLVEPNP_IPPE_SQUARE``, and is
+chained to the object and to the hand frame:
+
+.. math::
+
+    T^{hand}_{obj} = T^{hand}_{cam} \\, T^{cam}_{marker} \\, T^{marker}_{obj}
+
+The planar pose is the translation's ``(x, y)`` and the angle of the object's x axis
+in the hand's xy plane, ``atan2(R[1, 0], R[0, 0])``. With several known markers in
+view the positions are averaged and the angles circularly averaged.
+
+Frames
+------
+Transforms are 4x4 homogeneous matrices in metres. The marker frame is OpenCV's
+IPPE_SQUARE convention: origin at the marker centre, x to the right and y up in the
+printed marker image, z out of the marker face; its corners (top-left, top-right,
+bottom-right, bottom-left) are at ``(-s/2, s/2, 0)``, ``(s/2, s/2, 0)``,
+``(s/2, -s/2, 0)``, ``(-s/2, -s/2, 0)`` for marker size ``s``. The camera frame is
+OpenCV's: x right, y down in the image, z along the optical axis. The hand frame is
+the one of :class:`~ihmkit.state.Pose2D` (origin at the left finger joint, +x toward
+the right joint, +y along the fingers, +z out of the palm plane).
+
+``cv2`` is imported when a source is built, never by ``import ihmkit``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ihmkit._validation import check_array, check_scalar
+from ihmkit.errors import ConfigurationError, StaleFeedbackError
+from ihmkit.hw.interfaces import StampedPose
+from ihmkit.state import Pose2D
+
+__all__ = [
+    "CameraIntrinsics",
+    "ArucoSetup",
+    "ArucoPoseSource",
+    "check_transform",
+    "marker_corners",
+    "planar_pose_from_transform",
+    "estimate_marker_transforms",
+    "estimate_object_poses",
+]
+
+
+def check_transform(name: str, value: Any, tol: float = 1e-6) -> np.ndarray:
+    """Return ``value`` as a rigid 4x4 float64 transform, or raise naming it.
+
+    The upper-left 3x3 block must be a rotation (orthonormal, determinant +1, to
+    ``tol``) and the last row ``[0, 0, 0, 1]``.
+    """
+    mat = check_array(name, value, (4, 4))
+    rot = mat[:3, :3]
+    if not np.allclose(mat[3], [0.0, 0.0, 0.0, 1.0], atol=tol):
+        raise ConfigurationError(f"{name} last row must be [0, 0, 0, 1], got {mat[3]}")
+    if not np.allclose(rot @ rot.T, np.eye(3), atol=tol) or np.linalg.det(rot) <= 0.0:
+        raise ConfigurationError(f"{name} upper-left 3x3 must be a rotation")
+    mat.setflags(write=False)
+    return mat
+
+
+@dataclass(frozen=True, slots=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics as OpenCV calibrates them.
+
+    Parameters
+    ----------
+    matrix : array-like, shape (3, 3)
+        Camera matrix ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``, pixels.
+    distortion : array-like, shape (n,)
+        Distortion coefficients ``(k1, k2, p1, p2[, k3[, ...]])``, n in 0, 4, 5, 8,
+        12 or 14.
+    """
+
+    matrix: np.ndarray
+    distortion: np.ndarray = field(default_factory=lambda: np.zeros(5))
+
+    def __post_init__(self) -> None:
+        mat = check_array("CameraIntrinsics.matrix", self.matrix, (3, 3))
+        if mat[0, 0] <= 0 or mat[1, 1] <= 0 or not np.allclose(mat[2], [0, 0, 1]):
+            raise ConfigurationError(
+                f"camera matrix must have fx, fy > 0 and last row 0 0 1: {mat}"
+            )
+        dist = check_array("CameraIntrinsics.distortion", self.distortion, (None,))
+        if dist.size not in (0, 4, 5, 8, 12, 14):
+            raise ConfigurationError(
+                f"distortion needs 0/4/5/8/12/14 coefficients, got {dist.size}"
+            )
+        mat.setflags(write=False)
+        dist.setflags(write=False)
+        object.__setattr__(self, "matrix", mat)
+        object.__setattr__(self, "distortion", dist)
+
+    @classmethod
+    def from_focal(
+        cls, fx: float, fy: float, cx: float, cy: float, distortion=()
+    ) -> CameraIntrinsics:
+        """Build from focal lengths and principal point, pixels."""
+        return cls(np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]), distortion)
+
+
+@dataclass(frozen=True, slots=True)
+class ArucoSetup:
+    """Everything needed to turn an image into an object pose in the hand frame.
+
+    Parameters
+    ----------
+    intrinsics : CameraIntrinsics
+        The camera's calibration.
+    marker_size : float
+        Side of the marker's black square, m.
+    markers : mapping of int to array-like, shape (4, 4)
+        Marker id to ``T_marker_object``, the object frame expressed in that marker's
+        frame (identity when the object frame is the marker frame). Other ids are
+        ignored.
+    camera_to_hand : array-like, shape (4, 4)
+        ``T_hand_camera``: maps camera-frame coordinates to hand-frame coordinates.
+    dictionary : str
+        Name of a predefined ``cv2.aruco`` dictionary, e.g. ``"DICT_4X4_50"``.
+    """
+
+    intrinsics: CameraIntrinsics
+    marker_size: float
+    markers: Mapping[int, np.ndarray]
+    camera_to_hand: np.ndarray = field(default_factory=lambda: np.eye(4))
+    dictionary: str = "DICT_4X4_50"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.intrinsics, CameraIntrinsics):
+            raise ConfigurationError("intrinsics must be a CameraIntrinsics")
+        size = check_scalar("marker_size", self.marker_size, positive=True)
+        object.__setattr__(self, "marker_size", size)
+        if not self.markers:
+            raise ConfigurationError("markers must name at least one marker id")
+        markers = {
+            int(mid): check_transform(f"markers[{mid}]", t) for mid, t in self.markers.items()
+        }
+        object.__setattr__(self, "markers", markers)
+        object.__setattr__(
+            self, "camera_to_hand", check_transform("camera_to_hand", self.camera_to_hand)
+        )
+        if not self.dictionary.startswith("DICT_"):
+            raise ConfigurationError(
+                f"dictionary must be a cv2.aruco DICT_* name: {self.dictionary!r}"
+            )
+
+
+def marker_corners(marker_size: float) -> np.ndarray:
+    """The marker's corners in its own frame (IPPE_SQUARE order), m, shape (4, 3)."""
+    h = 0.5 * check_scalar("marker_size", marker_size, positive=True)
+    return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+
+
+def planar_pose_from_transform(hand_to_object: np.ndarray) -> Pose2D:
+    """Project ``T_hand_object`` (4x4) onto the hand plane: ``(x, y, theta)``."""
+    mat = np.asarray(hand_to_object, dtype=np.float64)
+    return Pose2D(float(mat[0, 3]), float(mat[1, 3]), math.atan2(mat[1, 0], mat[0, 0]))
+
+
+def _make_detector(setup: ArucoSetup) -> Any:
+    import cv2
+
+    try:
+        dict_id = getattr(cv2.aruco, setup.dictionary)
+    except AttributeError as err:
+        raise ConfigurationError(f"unknown ArUco dictionary {setup.dictionary!r}") from err
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    return cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(dict_id), params)
+
+
+def estimate_marker_transforms(
+    image: np.ndarray, setup: ArucoSetup, detector: Any = None
+) -> dict[int, np.ndarray]:
+    """Find the setup's markers in ``image``; return id -> ``T_camera_marker`` (4x4).
+
+    Markers whose id is not in ``setup.markers`` are ignored; an image without any
+    known marker gives an empty dict.
+    """
+    import cv2
+
+    det = _make_detector(setup) if detector is None else detector
+    img = np.asarray(image)
+    if img.ndim == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+    corners, ids, _rejected = det.detectMarkers(img)
+    out: dict[int, np.ndarray] = {}
+    if ids is None:
+        return out
+    obj = marker_corners(setup.marker_size)
+    for quad, mid in zip(corners, ids.ravel(), strict=True):
+        mid = int(mid)
+        if mid not in setup.markers or mid in out:
+            continue
+        ok, rvec, tvec = cv2.solvePnP(
+            obj,
+            np.asarray(quad, dtype=np.float64).reshape(4, 2),
+            setup.intrinsics.matrix,
+            setup.intrinsics.distortion,
+            flags=cv2.SOLVEPNP_IPPE_SQUARE,
+        )
+        if not ok:
+            continue
+        rot, _ = cv2.Rodrigues(rvec)
+        mat = np.eye(4)
+        mat[:3, :3] = rot
+        mat[:3, 3] = np.ravel(tvec)
+        out[mid] = mat
+    return out
+
+
+def estimate_object_poses(
+    image: np.ndarray, setup: ArucoSetup, detector: Any = None
+) -> dict[int, Pose2D]:
+    """Object pose in the hand frame from each known marker in ``image`` (id -> pose)."""
+    poses = {}
+    for mid, cam_marker in estimate_marker_transforms(image, setup, detector).items():
+        hand_obj = setup.camera_to_hand @ cam_marker @ setup.markers[mid]
+        poses[mid] = planar_pose_from_transform(hand_obj)
+    return poses
+
+
+def _fuse(poses: list[Pose2D]) -> Pose2D:
+    x = sum(p.x for p in poses) / len(poses)
+    y = sum(p.y for p in poses) / len(poses)
+    theta = math.atan2(sum(math.sin(p.theta) for p in poses), sum(math.cos(p.theta) for p in poses))
+    return Pose2D(x, y, theta)
+
+
+class ArucoPoseSource:
+    """The latest object pose from ArUco markers, as a :class:`PoseSource`.
+
+    Parameters
+    ----------
+    frames : callable or VideoCapture-like
+        Either a callable returning an image (or None when no frame is available),
+        or an object whose ``read()`` returns ``(ok, image)`` like ``cv2.VideoCapture``.
+        The source owns it: :meth:`close` calls its ``release()`` if it has one.
+    setup : ArucoSetup
+        Intrinsics, marker size, dictionary and the frame transforms.
+    max_age : float
+        Default age limit, s, for :meth:`latest`.
+    clock : callable
+        Monotonic clock, s; each pose is stamped when its frame was grabbed.
+
+    Notes
+    -----
+    Call :meth:`update` from the control loop (one frame each call), or :meth:`start`
+    a background thread that updates continuously (a real camera's ``read()`` blocks
+    for a frame period).
+    """
+
+    def __init__(
+        self,
+        frames: Any,
+        setup: ArucoSetup,
+        *,
+        max_age: float = 0.1,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not isinstance(setup, ArucoSetup):
+            raise ConfigurationError("setup must be an ArucoSetup")
+        if not (callable(frames) or hasattr(frames, "read")):
+            raise ConfigurationError("frames must be a callable or have read() -> (ok, image)")
+        self.setup = setup
+        self.max_age = check_scalar("max_age", max_age, positive=True)
+        self._frames = frames
+        self._clock = clock
+        self._detector = _make_detector(setup)
+        self._lock = threading.Lock()
+        self._latest: StampedPose | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._closed = False
+        self._thread_error: Exception | None = None
+        self.frames_seen = 0
+        """Frames grabbed so far."""
+        self.frames_without_pose = 0
+        """Frames grabbed in which no known marker was found (or no frame came)."""
+
+    def _grab(self) -> np.ndarray | None:
+        if hasattr(self._frames, "read"):
+            ok, image = self._frames.read()
+            return image if ok else None
+        return self._frames()
+
+    def update(self) -> bool:
+        """Grab one frame and look for the object; True if a fresh pose was stored."""
+        image = self._grab()
+        stamp = self._clock()
+        with self._lock:
+            self.frames_seen += 1
+        poses = (
+            []
+            if image is None
+            else list(estimate_object_poses(image, self.setup, self._detector).values())
+        )
+        with self._lock:
+            if not poses:
+                self.frames_without_pose += 1
+                return False
+            self._latest = StampedPose(_fuse(poses), stamp)
+            return True
+
+    def latest(self, max_age: float | None = None) -> StampedPose:
+        """The newest pose, if it is at most ``max_age`` s old (default :attr:`max_age`).
+
+        Raises
+        ------
+        StaleFeedbackError
+            If no pose was ever seen, or the newest one is too old.
+        """
+        limit = self.max_age if max_age is None else check_scalar("max_age", max_age)
+        with self._lock:
+            latest = self._latest
+        cause = self._thread_error
+        if latest is None:
+            raise StaleFeedbackError(
+                "no object pose yet: no known ArUco marker has been seen"
+            ) from cause
+        age = self._clock() - latest.stamp
+        if age > limit:
+            raise StaleFeedbackError(
+                f"object pose is {age:.3f} s old, more than the {limit:.3f} s allowed"
+                + ("" if cause is None else f" (camera thread stopped: {cause!r})")
+            ) from cause
+        return latest
+
+    def start(self) -> None:
+        """Update continuously in a daemon thread until :meth:`close`."""
+        if self._closed:
+            raise ConfigurationError("pose source is closed")
+        if self._thread is not None:
+            return
+        self._thread = threading.Thread(target=self._run, name="ArucoPoseSource", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                found = self.update()
+            except Exception as err:  # kept and reported by latest()
+                self._thread_error = err
+                return
+            if not found:
+                self._stop.wait(0.005)  # a frame source without frames must not spin
+
+    def close(self) -> None:
+        """Stop the thread (if any) and release the frame source. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        release = getattr(self._frames, "release", None)
+        if callable(release):
+            release()
+
+    def __enter__(self) -> ArucoPoseSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
