@@ -92,7 +92,8 @@ class FaultInjector:
     def _ids_of(self, names: Sequence[str]) -> tuple[int, ...]:
         return tuple(self.ids[n] for n in names if n in self.ids)
 
-    def _count(self, names: Sequence[str]) -> None:
+    def count_failure(self, names: Sequence[str]) -> None:
+        """Count one failed operation against each of ``names``."""
         self.failures += 1
         for n in names:
             self.error_counts[n] = self.error_counts.get(n, 0) + 1
@@ -102,10 +103,10 @@ class FaultInjector:
         self.calls += 1
         ids = self._ids_of(names)
         if self.closed:
-            self._count(names)
+            self.count_failure(names)
             raise DisconnectedError(f"{self.device}: {op} after close()", ids=ids)
         if self.disconnected:
-            self._count(names)
+            self.count_failure(names)
             raise DisconnectedError(f"{self.device}: {op}: device disconnected", ids=ids)
         for i, rule in enumerate(self._rules):
             if rule.on != "any" and rule.on != kind:
@@ -115,7 +116,7 @@ class FaultInjector:
             rule.remaining -= 1
             if rule.remaining <= 0:
                 del self._rules[i]
-            self._count(names)
+            self.count_failure(names)
             raise self._build(rule.exc, op, names, ids)
 
     def _build(

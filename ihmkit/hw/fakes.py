@@ -298,7 +298,7 @@ class FakeServoBus(_Clocked):
         if bad:
             ids = tuple(self._servos[n].cfg.id for n in bad)
             codes = {n: self._servos[n].error_code for n in bad}
-            self.faults._count(bad)
+            self.faults.count_failure(bad)
             raise ServoHardwareError(
                 f"FakeServoBus: {op}: hardware error status on {bad} (ids {list(ids)}): {codes}",
                 ids=ids,

@@ -22,6 +22,7 @@ import enum
 import json
 import math
 import os
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -465,8 +466,9 @@ class RunLog:
     Each record is written with one ``write`` call and flushed at once (and
     ``os.fsync``-ed when ``fsync`` is True), so a crash loses at most the record being
     written. Records get a sequence number ``seq`` and, when a clock is given, a time
-    stamp ``t``. Numpy arrays and scalars, dataclasses, enums and exceptions are stored
-    as plain JSON.
+    stamp ``t`` (both reserved: a record may not carry them). Writes are serialised by
+    a lock, so threads may share one log. Numpy arrays and scalars, dataclasses, enums
+    and exceptions are stored as plain JSON.
 
     As a context manager it writes a ``start`` record on entry and an ``end`` record on
     exit with the ``outcome`` (``ok``, ``error`` or ``interrupted``) and, after an
@@ -496,6 +498,7 @@ class RunLog:
         self.clock = clock
         self.fsync = bool(fsync)
         self._seq = 0
+        self._lock = threading.Lock()
         self._file = open(self.path, "a" if append else "w", encoding="utf-8")  # noqa: SIM115
 
     @property
@@ -508,16 +511,21 @@ class RunLog:
             raise ConfigurationError(f"run log {self.path} is closed")
         if not isinstance(record, Mapping):
             raise ConfigurationError(f"a run-log record must be a mapping, got {record!r}")
-        out: dict[str, Any] = {"seq": self._seq}
-        if self.clock is not None:
-            out["t"] = float(self.clock())
-        out.update(_jsonable(record))
-        line = json.dumps(out, allow_nan=False, separators=(",", ":")) + "\n"
-        self._file.write(line)
-        self._file.flush()
-        if self.fsync:
-            os.fsync(self._file.fileno())
-        self._seq += 1
+        fields = _jsonable(record)
+        reserved = [k for k in ("seq", "t") if k in fields]
+        if reserved:
+            raise ConfigurationError(f"run-log fields {reserved} are reserved for the log itself")
+        with self._lock:
+            out: dict[str, Any] = {"seq": self._seq}
+            if self.clock is not None:
+                out["t"] = float(self.clock())
+            out.update(fields)
+            line = json.dumps(out, allow_nan=False, separators=(",", ":")) + "\n"
+            self._file.write(line)
+            self._file.flush()
+            if self.fsync:
+                os.fsync(self._file.fileno())
+            self._seq += 1
 
     def event(self, event: str, **fields: Any) -> None:
         """Write ``{"event": event, **fields}``."""

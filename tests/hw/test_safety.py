@@ -281,3 +281,25 @@ def test_read_run_log_drops_a_cut_off_last_line(tmp_path):
     path.write_text('{"a": 1}\nnot json\n{"a": 3}\n')
     with pytest.raises(ConfigurationError, match=":2:"):
         read_run_log(path)
+
+
+def test_run_log_reserved_fields_and_threads(tmp_path):
+    import threading
+
+    path = tmp_path / "threads.jsonl"
+    with RunLog(path) as log:
+        with pytest.raises(ConfigurationError, match="reserved"):
+            log.write({"seq": 5})
+
+        def writer(i):
+            for j in range(200):
+                log.event("w", i=i, j=j)
+
+        threads = [threading.Thread(target=writer, args=(i,)) for i in range(4)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    records = read_run_log(path, strict=True)
+    assert [r["seq"] for r in records] == list(range(len(records)))
+    assert len(records) == 2 + 4 * 200

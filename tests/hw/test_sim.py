@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 import time
 
 import numpy as np
@@ -177,3 +178,24 @@ def test_simulation_is_deterministic_under_a_seed():
 
     np.testing.assert_array_equal(poses(1), poses(1))
     assert not np.array_equal(poses(1), poses(2))
+
+
+def test_example_sim_hand_check_runs(tmp_path, capsys, monkeypatch):
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "examples" / "sim_hand_check.py"
+    spec = importlib.util.spec_from_file_location("sim_hand_check", script)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "sim_hand_check", module)
+    spec.loader.exec_module(module)
+    log = tmp_path / "check.jsonl"
+    assert module.main(["--log", str(log), "--duration", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "outcome      ok" in out
+    from ihmkit.hw.safety import read_run_log
+
+    records = read_run_log(log, strict=True)
+    assert records[-1]["outcome"] == "ok"
+    modes = {str(r["mode"]) for r in records if r["event"] == "tick"}
+    assert len(modes) == 2  # two friction modes in 2 s at 1.5 s per mode
