@@ -270,7 +270,8 @@ class EmulatedServo:
                 error = self.get("goal_position") - self.pos
                 step = max(-step_max, min(step_max, error))
                 self.pos += step
-                vel = step * spec.rad_per_tick / dt
+                arrived = abs(error) <= step_max
+                vel = 0.0 if arrived else step * spec.rad_per_tick / dt
             elif mode == "velocity":
                 if spec.protocol == 2.0:
                     goal = self.get("goal_velocity") * spec.velocity_unit

@@ -1,0 +1,1217 @@
+"""Dynamixel servos over ``dynamixel_sdk``: :class:`DynamixelBus`, a :class:`ServoBus`.
+
+Two layers. The public one speaks SI units (rad, rad/s, A) to named motors and checks
+every goal against the motor's limits before a byte is sent. The private one runs
+each transaction under a lock with a bounded number of tries, checks every status
+packet (result, id, data length, error byte), and turns whatever went wrong into one
+typed exception from :mod:`ihmkit.errors` naming the motors and the number of tries:
+
+=====================================  ==============================================
+what happened                          raised
+=====================================  ==============================================
+no status packet in time               :class:`~ihmkit.errors.CommTimeoutError`
+bad CRC / checksum, cut-off packet     :class:`~ihmkit.errors.ChecksumError`
+wrong id, wrong data length            :class:`~ihmkit.errors.PacketError`
+port vanished (unplugged, pty closed)  :class:`~ihmkit.errors.DisconnectedError`
+port owned by another process          :class:`~ihmkit.errors.PortBusyError`
+hardware error bit / refused command   :class:`~ihmkit.errors.ServoHardwareError`
+goal outside the configured limits     :class:`~ihmkit.errors.SafetyLimitError`
+=====================================  ==============================================
+
+After any exception inside a transaction (``KeyboardInterrupt`` included) the SDK's
+``is_using`` flag is cleared and stale input bytes are flushed, so the same bus keeps
+working. ``dynamixel_sdk`` and ``serial`` are imported only when a bus or port is
+built; ``import ihmkit`` does not load them.
+"""
+
+from __future__ import annotations
+
+import errno
+import functools
+import os
+import threading
+import time
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, TypeVar
+
+from ihmkit._validation import check_scalar
+from ihmkit.errors import (
+    ChecksumError,
+    CommTimeoutError,
+    CommunicationError,
+    ConfigurationError,
+    DisconnectedError,
+    HardwareFault,
+    IhmkitError,
+    PacketError,
+    PortBusyError,
+    SafetyLimitError,
+    ServoHardwareError,
+)
+from ihmkit.hw.control_table import (
+    P1_ERROR_BITS,
+    X_HARDWARE_ERROR_BITS,
+    X_OPERATING_MODES,
+    MotorConfig,
+    amps_to_current,
+    current_to_amps,
+    decode_error_bits,
+    decode_sign_magnitude,
+    encode_sign_magnitude,
+    model_by_number,
+    rad_s_to_velocity,
+    to_signed,
+    to_unsigned,
+    velocity_to_rad_s,
+)
+from ihmkit.hw.interfaces import Clock, OperatingMode
+
+__all__ = [
+    "DynamixelBus",
+    "LatencyTimerWarning",
+    "read_latency_timer_ms",
+    "adapter_serial_number",
+    "find_port_by_serial",
+    "make_port_handler",
+    "open_port_handler",
+    "scan",
+    "SDK_LATENCY_MS",
+]
+
+T = TypeVar("T")
+
+SDK_LATENCY_MS = 16.0
+"""The SDK's built-in latency allowance (``port_handler.LATENCY_TIMER``), ms."""
+
+SYSFS_USB_SERIAL = "/sys/bus/usb-serial/devices"
+
+_COMM_SUCCESS = 0
+_COMM_PORT_BUSY = -1000
+_COMM_TX_FAIL = -1001
+_COMM_RX_FAIL = -1002
+_COMM_TX_ERROR = -2000
+_COMM_RX_TIMEOUT = -3001
+_COMM_RX_CORRUPT = -3002
+_COMM_NOT_AVAILABLE = -9000
+_BROADCAST = 0xFE
+_P2_ALERT = 0x80
+_P2_ERR_CRC = 3
+_P2_CODES = {
+    1: "result fail",
+    2: "instruction error",
+    3: "CRC error",
+    4: "data range error",
+    5: "data length error",
+    6: "data limit error",
+    7: "access error",
+}
+_P1_CHECKSUM_BIT = 0x10
+_WATCHDOG_UNIT_S = 0.020
+_WATCHDOG_MODES = (OperatingMode.VELOCITY, OperatingMode.CURRENT, OperatingMode.PWM)
+_P1_MODES = (OperatingMode.POSITION, OperatingMode.CURRENT_BASED_POSITION,
+             OperatingMode.VELOCITY)
+
+
+class LatencyTimerWarning(UserWarning):
+    """The USB serial adapter's latency timer is above 1 ms (it slows every transaction)."""
+
+
+# --- ports -----------------------------------------------------------------------------
+
+
+def read_latency_timer_ms(port: str, *, sysfs_root: str | os.PathLike = SYSFS_USB_SERIAL
+                          ) -> int | None:
+    """Latency timer of a USB serial adapter on Linux, ms, or None when unknown.
+
+    Reads ``/sys/bus/usb-serial/devices/<tty>/latency_timer`` (symlinks such as
+    ``/dev/serial/by-id/...`` are resolved first). Ptys, non-FTDI adapters and other
+    systems have no such file and give None.
+    """
+    tty_name = Path(os.path.realpath(port)).name
+    try:
+        text = (Path(sysfs_root) / tty_name / "latency_timer").read_text(encoding="ascii")
+        return int(text.strip())
+    except (OSError, ValueError):
+        return None
+
+
+def _warn_latency(port: str, timer: int | None, stacklevel: int = 3) -> None:
+    if timer is not None and timer > 1:
+        tty_name = Path(os.path.realpath(port)).name
+        warnings.warn(
+            f"{port}: USB latency timer is {timer} ms, which adds up to {2 * timer} ms to "
+            f"every servo transaction; set it to 1 ms: "
+            f"echo 1 | sudo tee {SYSFS_USB_SERIAL}/{tty_name}/latency_timer "
+            "(or the udev rule in the README)",
+            LatencyTimerWarning,
+            stacklevel=stacklevel,
+        )
+
+
+def adapter_serial_number(port: str) -> str | None:
+    """USB serial number of the adapter behind ``port`` (None for ptys and unknown ports)."""
+    try:
+        from serial.tools import list_ports
+    except ImportError:  # pragma: no cover - pyserial is a dependency of the hw extra
+        return None
+    real = os.path.realpath(port)
+    for info in list_ports.comports():
+        if info.device in (port, real) and info.serial_number:
+            return str(info.serial_number)
+    return None
+
+
+def find_port_by_serial(serial_number: str) -> str:
+    """Device path of the USB adapter with ``serial_number`` (stable across replugging).
+
+    Raises
+    ------
+    DisconnectedError
+        No adapter with that serial number is plugged in.
+    """
+    from serial.tools import list_ports
+
+    for info in list_ports.comports():
+        if info.serial_number == serial_number:
+            return str(info.device)
+    raise DisconnectedError(f"no USB serial adapter with serial number {serial_number!r}")
+
+
+@functools.cache
+def _port_handler_class() -> type:
+    import dynamixel_sdk
+    import serial
+
+    class ExclusivePortHandler(dynamixel_sdk.PortHandler):
+        """SDK port handler that locks the port and uses a configurable latency allowance."""
+
+        def __init__(self, port_name: str, latency_ms: float, exclusive: bool) -> None:
+            super().__init__(port_name)
+            self.latency_ms = float(latency_ms)
+            self.exclusive = bool(exclusive)
+
+        def setupPort(self, cflag_baud: int) -> bool:  # noqa: N802 - SDK name
+            if self.is_open:
+                self.closePort()
+            self.ser = serial.Serial(port=self.port_name, baudrate=self.baudrate,
+                                     bytesize=serial.EIGHTBITS, timeout=0,
+                                     exclusive=self.exclusive or None)
+            self.is_open = True
+            self.ser.reset_input_buffer()
+            self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
+            return True
+
+        def closePort(self) -> None:  # noqa: N802 - SDK name
+            if self.ser is not None:
+                self.ser.close()
+            self.is_open = False
+
+        def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 - SDK name
+            self.packet_start_time = self.getCurrentTime()
+            self.packet_timeout = (self.tx_time_per_byte * packet_length
+                                   + 2.0 * self.latency_ms + 2.0)
+
+    return ExclusivePortHandler
+
+
+def make_port_handler(port: str, *, latency_ms: float = SDK_LATENCY_MS,
+                      exclusive: bool = True) -> Any:
+    """An unopened ``dynamixel_sdk.PortHandler`` that opens ``port`` exclusively.
+
+    Parameters
+    ----------
+    port : str
+        Device path (``/dev/ttyUSB0``, ``/dev/serial/by-id/...``, a pty).
+    latency_ms : float
+        Latency allowance per status packet, ms: the SDK waits
+        ``bytes * byte_time + 2 * latency_ms + 2`` ms for a reply.
+    exclusive : bool
+        Lock the port (``flock``) so that a second owner fails with
+        :class:`~ihmkit.errors.PortBusyError`.
+    """
+    latency_ms = check_scalar("latency_ms", latency_ms, positive=True)
+    return _port_handler_class()(port, latency_ms, exclusive)
+
+
+def _port_error(port: str, err: OSError) -> CommunicationError:
+    code = getattr(err, "errno", None)
+    text = str(err)
+    if code in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EBUSY) or "lock" in text.lower():
+        return PortBusyError(f"{port} is busy: another process (or bus) owns it ({text})")
+    if code in (errno.ENOENT, errno.ENXIO, errno.ENODEV, errno.EIO):
+        return DisconnectedError(f"{port} does not exist or vanished ({text})")
+    if code == errno.EACCES:
+        return CommunicationError(
+            f"no permission to open {port} ({text}); add yourself to the 'dialout' group"
+        )
+    return CommunicationError(f"cannot open {port}: {text}")
+
+
+def open_port_handler(port: str, baudrate: int, *, latency_ms: float | None = None,
+                      exclusive: bool = True) -> Any:
+    """Build and open a port handler at ``baudrate``; warn when the latency timer is high.
+
+    ``latency_ms=None`` uses the adapter's latency timer when it can be read (at least
+    4 ms) and the SDK's 16 ms otherwise.
+
+    Raises
+    ------
+    PortBusyError, DisconnectedError, CommunicationError
+        The port is owned by someone else, does not exist, or cannot be opened.
+    ConfigurationError
+        The baud rate is not one the SDK supports.
+    """
+    timer = read_latency_timer_ms(port)
+    _warn_latency(port, timer)
+    if latency_ms is None:
+        latency_ms = SDK_LATENCY_MS if timer is None else max(4.0, float(timer))
+    handler = make_port_handler(port, latency_ms=latency_ms, exclusive=exclusive)
+    try:
+        ok = handler.setBaudRate(int(baudrate))
+    except OSError as err:
+        raise _port_error(port, err) from err
+    if not ok:
+        raise ConfigurationError(f"baud rate {baudrate} is not supported by dynamixel_sdk")
+    return handler
+
+
+def scan(port: str, baudrate: int, protocol: float = 2.0, *, ids: Sequence[int] | None = None,
+         latency_ms: float | None = None, exclusive: bool = True) -> dict[int, str]:
+    """Find the servos on a bus: ``{id: model name}`` (``"model N"`` when unsupported).
+
+    Protocol 2.0 uses one broadcast ping (about 1.4 s at 57600 baud, 0.8 s at 1 Mbps);
+    Protocol 1.0 pings each id in turn with a short timeout.
+    """
+    import dynamixel_sdk
+
+    protocol = _check_protocol(protocol)
+    if latency_ms is None:
+        timer = read_latency_timer_ms(port)
+        latency_ms = 2.0 if timer is None else timer + 1.0
+    handler = open_port_handler(port, baudrate, latency_ms=latency_ms, exclusive=exclusive)
+    packets = dynamixel_sdk.PacketHandler(protocol)
+    found: dict[int, int] = {}
+    try:
+        if protocol == 2.0 and ids is None:
+            data, result = packets.broadcastPing(handler)
+            if result not in (_COMM_SUCCESS, _COMM_RX_TIMEOUT, _COMM_RX_CORRUPT):
+                raise _comm_result_error(result, "broadcast ping", (), 1)
+            found = {int(i): int(v[0]) for i, v in data.items()}
+        else:
+            for dxl_id in (range(253) if ids is None else ids):
+                try:
+                    model, result, _ = packets.ping(handler, dxl_id)
+                except IndexError:
+                    continue
+                finally:
+                    handler.is_using = False
+                if result == _COMM_SUCCESS:
+                    found[dxl_id] = int(model)
+    except OSError as err:
+        raise _port_error(port, err) from err
+    finally:
+        try:
+            handler.closePort()
+        except OSError:
+            pass
+    out = {}
+    for dxl_id, number in sorted(found.items()):
+        try:
+            out[dxl_id] = model_by_number(number, protocol).name
+        except ConfigurationError:
+            out[dxl_id] = f"model {number}"
+    return out
+
+
+def _check_protocol(protocol: float) -> float:
+    try:
+        value = float(protocol)
+    except (TypeError, ValueError) as err:
+        raise ConfigurationError(f"protocol must be 1.0 or 2.0, got {protocol!r}") from err
+    if value not in (1.0, 2.0):
+        raise ConfigurationError(f"protocol must be 1.0 or 2.0, got {protocol!r}")
+    return value
+
+
+# --- failures --------------------------------------------------------------------------
+
+
+class _Failure(Exception):
+    """One failed try (internal): the error class to raise if no try succeeds."""
+
+    def __init__(self, kind: type[IhmkitErrorT], detail: str, ids: tuple[int, ...],
+                 *, retry: bool = True, code: int = 0) -> None:
+        super().__init__(detail)
+        self.kind = kind
+        self.detail = detail
+        self.ids = ids
+        self.retry = retry
+        self.code = code
+
+
+IhmkitErrorT = CommunicationError | HardwareFault | ConfigurationError
+
+
+def _comm_failure(result: int, ids: tuple[int, ...]) -> _Failure:
+    if result == _COMM_RX_TIMEOUT:
+        return _Failure(CommTimeoutError, "no status packet (timeout)", ids)
+    if result == _COMM_RX_CORRUPT:
+        return _Failure(ChecksumError, "corrupt or incomplete status packet (bad CRC/checksum)",
+                        ids)
+    if result == _COMM_PORT_BUSY:
+        return _Failure(PortBusyError, "SDK reports the port in use", ids)
+    if result in (_COMM_TX_FAIL, _COMM_RX_FAIL):
+        return _Failure(CommunicationError, "could not transmit the instruction packet", ids)
+    if result == _COMM_TX_ERROR:
+        return _Failure(PacketError, "instruction packet rejected by the SDK", ids, retry=False)
+    if result == _COMM_NOT_AVAILABLE:
+        return _Failure(ConfigurationError, "not available on this protocol", ids, retry=False)
+    return _Failure(CommunicationError, f"SDK result {result}", ids)
+
+
+def _comm_result_error(result: int, what: str, ids: tuple[int, ...], tries: int) -> Exception:
+    failure = _comm_failure(result, ids)
+    return _make_error(failure, f"{what}: {failure.detail}", tries)
+
+
+def _make_error(failure: _Failure, message: str, tries: int) -> Exception:
+    kind = failure.kind
+    if issubclass(kind, CommunicationError):
+        return kind(message, ids=failure.ids, tries=tries)
+    if issubclass(kind, HardwareFault):
+        return kind(message, ids=failure.ids, code=failure.code)
+    return kind(message)
+
+
+# --- the bus ---------------------------------------------------------------------------
+
+
+class DynamixelBus:
+    """Named Dynamixel servos on one port, in SI units (a :class:`ServoBus`).
+
+    The bus owns the port handler it is given and closes it on :meth:`close` or when
+    connecting fails. Connecting (done by the constructor unless ``connect=False``) is
+    all or nothing: every configured id must answer with its configured model, or the
+    port is closed and the error names what was expected and what was found. Each
+    motor is then put in its default mode (current-based position on the X series,
+    joint mode on Protocol 1.0) with its goal current at its ``current_limit``.
+
+    Parameters
+    ----------
+    port_handler : dynamixel_sdk.PortHandler
+        An open port handler (:func:`open_port_handler` builds one; :meth:`open` does
+        it all).
+    motors : sequence of MotorConfig
+        The servos, with unique names and ids, all speaking ``protocol``.
+    protocol : float
+        ``2.0`` (X series) or ``1.0`` (MX / RX series).
+    retries : int
+        Tries of each read or plain write before it raises (at least 1).
+    safety_retries : int, optional
+        Tries of each safety write (torque off, hold); at least ``retries``; default
+        ``2 * retries``.
+    watchdog : float
+        X series Bus Watchdog timeout armed in velocity, current and PWM modes, s
+        (0.02 to 2.54).
+    default_mode : OperatingMode, optional
+        Mode set on connect; ``CURRENT_BASED_POSITION`` by default (joint mode on 1.0).
+    end_policy : ihmkit.hw.safety.EndPolicy, optional
+        Applied motor by motor when a ``with bus:`` block ends, normally or by an
+        exception; ``TORQUE_OFF`` by default.
+    park_positions : mapping of str to float, optional
+        Park positions, rad, for ``PARK_THEN_RELEASE``.
+    hold_current : float, optional
+        Goal current of the hold and park policies, A (X series only).
+    calibration : ihmkit.hw.calibration.Calibration, optional
+        Checked on connect (adapter serial number, ids, models) and applied to the
+        motor configs (offsets, directions, limits).
+    adapter_serial : str, optional
+        Serial number of the USB adapter, checked against ``calibration``.
+    reboot_timeout : float
+        Longest wait for a rebooted servo to answer again, s.
+    reboot_faulted : bool
+        On connect, reboot (X series) servos that report a hardware error instead of
+        raising :class:`~ihmkit.errors.ServoHardwareError`.
+    clock : callable
+        Monotonic time source, s.
+    sleep : callable
+        Sleep function (injected in simulation).
+    connect : bool
+        Ping and configure the motors now (default True).
+    """
+
+    def __init__(
+        self,
+        port_handler: Any,
+        motors: Sequence[MotorConfig],
+        *,
+        protocol: float = 2.0,
+        packet_handler: Any = None,
+        retries: int = 3,
+        safety_retries: int | None = None,
+        watchdog: float = 0.1,
+        default_mode: OperatingMode | None = None,
+        end_policy: Any = None,
+        park_positions: Mapping[str, float] | None = None,
+        hold_current: float | None = None,
+        calibration: Any = None,
+        adapter_serial: str | None = None,
+        reboot_timeout: float = 2.0,
+        reboot_faulted: bool = False,
+        clock: Clock = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+        connect: bool = True,
+    ) -> None:
+        self.reboot_faulted = bool(reboot_faulted)
+        self._port = port_handler
+        self._closed = False
+        try:
+            self._setup(motors, protocol, packet_handler, retries, safety_retries, watchdog,
+                        default_mode, end_policy, park_positions, hold_current, calibration,
+                        adapter_serial, reboot_timeout, clock, sleep)
+            if connect:
+                self.connect()
+        except BaseException:
+            self.close()
+            raise
+
+    def _setup(self, motors, protocol, packet_handler, retries, safety_retries, watchdog,
+               default_mode, end_policy, park_positions, hold_current, calibration,
+               adapter_serial, reboot_timeout, clock, sleep) -> None:
+        from ihmkit.hw.safety import EndPolicy
+
+        self.protocol = _check_protocol(protocol)
+        if packet_handler is None:
+            import dynamixel_sdk
+
+            packet_handler = dynamixel_sdk.PacketHandler(self.protocol)
+        self._ph = packet_handler
+        motors = tuple(motors)
+        if not motors:
+            raise ConfigurationError("a DynamixelBus needs at least one motor")
+        if calibration is not None:
+            motors = calibration.apply(motors, adapter_serial=adapter_serial)
+        names = [m.name for m in motors]
+        ids = [m.id for m in motors]
+        if len(set(names)) != len(names) or len(set(ids)) != len(ids):
+            raise ConfigurationError(f"motor names and ids must be unique: {names}, {ids}")
+        for m in motors:
+            if m.spec.protocol != self.protocol:
+                raise ConfigurationError(
+                    f"motor {m.name!r}: {m.model} speaks protocol {m.spec.protocol}, "
+                    f"the bus {self.protocol}")
+        self._motors: dict[str, MotorConfig] = {m.name: m for m in motors}
+        self._by_id: dict[int, MotorConfig] = {m.id: m for m in motors}
+        self.retries = _check_tries("retries", retries)
+        self.safety_retries = _check_tries(
+            "safety_retries", 2 * self.retries if safety_retries is None else safety_retries)
+        if self.safety_retries < self.retries:
+            raise ConfigurationError(
+                f"safety_retries ({self.safety_retries}) must be >= retries ({self.retries})")
+        watchdog = check_scalar("watchdog", watchdog, positive=True)
+        self._watchdog_units = round(watchdog / _WATCHDOG_UNIT_S)
+        if not 1 <= self._watchdog_units <= 127:
+            raise ConfigurationError(f"watchdog must be in 0.02..2.54 s, got {watchdog}")
+        if default_mode is None:
+            default_mode = (OperatingMode.CURRENT_BASED_POSITION if self.protocol == 2.0
+                            else OperatingMode.POSITION)
+        self.default_mode = OperatingMode(default_mode)
+        self.end_policy = EndPolicy.TORQUE_OFF if end_policy is None else EndPolicy(end_policy)
+        self.park_positions = None if park_positions is None else dict(park_positions)
+        if self.end_policy is EndPolicy.PARK_THEN_RELEASE:
+            missing = [n for n in self._motors if n not in (self.park_positions or {})]
+            if missing:
+                raise ConfigurationError(f"PARK_THEN_RELEASE needs park positions for {missing}")
+        self.hold_current = (None if hold_current is None
+                             else check_scalar("hold_current", hold_current, positive=True))
+        self.adapter_serial = adapter_serial
+        self.reboot_timeout = check_scalar("reboot_timeout", reboot_timeout, positive=True)
+        self._clock = clock
+        self._sleep = sleep
+        self._lock = threading.RLock()
+        self._disconnected: DisconnectedError | None = None
+        self._errors = {name: 0 for name in self._motors}
+        self._modes: dict[str, OperatingMode] = {}
+        self._torque: dict[str, bool] = {}
+        self.found_models: dict[int, str | None] = {}
+
+    # --- construction -----------------------------------------------------------------
+    @classmethod
+    def open(cls, port: str, baudrate: int, motors: Sequence[MotorConfig],
+             protocol: float = 2.0, *, latency_ms: float | None = None,
+             exclusive: bool = True, **kwargs: Any) -> DynamixelBus:
+        """Open ``port`` exclusively at ``baudrate`` and connect to ``motors``.
+
+        Warns with :class:`LatencyTimerWarning` when the adapter's latency timer is
+        above 1 ms. Other keyword arguments go to the constructor.
+
+        Raises
+        ------
+        PortBusyError
+            Another process or bus owns the port.
+        DisconnectedError
+            The port does not exist.
+        CommunicationError, ConfigurationError
+            Connecting failed (the port is closed again).
+        """
+        handler = open_port_handler(port, baudrate, latency_ms=latency_ms, exclusive=exclusive)
+        kwargs.setdefault("adapter_serial", adapter_serial_number(port))
+        return cls(handler, motors, protocol=protocol, **kwargs)
+
+    def connect(self) -> None:
+        """Check every motor answers with its model, then configure it (all or nothing)."""
+        expected = {m.id: m.model for m in self._motors.values()}
+        found: dict[int, str | None] = {}
+        wrong = False
+        for m in self._motors.values():
+            try:
+                number = self._ping(m)
+            except CommunicationError as err:
+                if isinstance(err, DisconnectedError):
+                    raise
+                found[m.id] = None
+                continue
+            try:
+                found[m.id] = model_by_number(number, self.protocol).name
+            except ConfigurationError:
+                found[m.id] = f"model {number}"
+            wrong = wrong or found[m.id] != m.model
+        self.found_models = found
+        if wrong or None in found.values():
+            shown = {i: ("no answer" if v is None else v) for i, v in found.items()}
+            message = (f"connecting on {self.port_name} failed: expected {expected}, "
+                       f"found {shown}")
+            missing = tuple(i for i, v in found.items() if v is None)
+            if wrong:
+                raise ConfigurationError(message)
+            raise CommTimeoutError(message, ids=missing, tries=self.retries)
+        faulted = {n: bits for n, bits in self.read_hardware_errors().items() if bits}
+        if faulted and not self.reboot_faulted:
+            detail = "; ".join(f"motor {n!r} (id {self._motors[n].id}): {', '.join(b)}"
+                               for n, b in faulted.items())
+            raise ServoHardwareError(
+                f"connecting on {self.port_name}: hardware error on {detail} (pass "
+                "reboot_faulted=True to reboot them on connect)",
+                ids=tuple(self._motors[n].id for n in faulted))
+        for m in self._motors.values():
+            if m.name in faulted:
+                self.reboot(m.name)
+            self._configure(m)
+
+    def _configure(self, m: MotorConfig) -> None:
+        self._torque[m.name] = bool(self._read(m, "torque_enable"))
+        self.set_operating_mode(m.name, self.default_mode)
+        if m.spec.has_current:
+            self._write(m, "goal_current", amps_to_current(m.current_limit, m.spec))
+
+    # --- properties -------------------------------------------------------------------
+    @property
+    def motor_names(self) -> tuple[str, ...]:
+        return tuple(self._motors)
+
+    @property
+    def motors(self) -> Mapping[str, MotorConfig]:
+        """The motor configs by name (after any calibration)."""
+        return dict(self._motors)
+
+    @property
+    def port_name(self) -> str:
+        return str(getattr(self._port, "port_name", "?"))
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    @property
+    def error_counts(self) -> dict[str, int]:
+        """Failed tries per motor since the bus was built."""
+        return dict(self._errors)
+
+    def mode(self, name: str) -> OperatingMode:
+        """The operating mode this bus last set on motor ``name``."""
+        return self._modes[self._motor(name).name]
+
+    # --- transactions -----------------------------------------------------------------
+    def _run(self, what: str, motors: Sequence[MotorConfig], op: Callable[[], T],
+             tries: int) -> T:
+        ids = tuple(m.id for m in motors)
+        if self._closed:
+            raise DisconnectedError(f"{what}: the bus on {self.port_name} is closed", ids=ids)
+        if self._disconnected is not None:
+            raise DisconnectedError(f"{what}: {self._disconnected} (call reconnect())",
+                                    ids=ids)
+        last: _Failure | None = None
+        attempt = 0
+        while attempt < tries:
+            attempt += 1
+            try:
+                with self._lock:
+                    return self._guarded(op, ids)
+            except _Failure as failure:
+                last = failure
+                for dxl_id in failure.ids or ids:
+                    motor = self._by_id.get(dxl_id)
+                    if motor is not None:
+                        self._errors[motor.name] += 1
+                if not failure.retry:
+                    break
+        assert last is not None
+        who = ", ".join(self._describe(i) for i in (last.ids or ids))
+        plural = "try" if attempt == 1 else "tries"
+        message = f"{what} failed for {who} after {attempt} {plural}: {last.detail}"
+        raise _make_error(last, message, attempt) from last
+
+    def _guarded(self, op: Callable[[], T], ids: tuple[int, ...]) -> T:
+        ok = False
+        try:
+            out = op()
+            ok = True
+            return out
+        except IhmkitError:
+            raise
+        except OSError as err:
+            self._disconnected = DisconnectedError(f"port {self.port_name} vanished ({err})",
+                                                   ids=ids)
+            raise DisconnectedError(
+                f"port {self.port_name} vanished during a transaction with "
+                f"{', '.join(self._describe(i) for i in ids)} ({err})", ids=ids, tries=1
+            ) from err
+        except (IndexError, KeyError, TypeError, ValueError) as err:
+            raise _Failure(PacketError, f"malformed status packet ({err!r})", ids) from err
+        finally:
+            # An exception (Ctrl-C included) mid-transaction leaves the SDK's busy flag set
+            # and bytes of a half-read reply in the input buffer: clear both.
+            self._port.is_using = False
+            if not ok:
+                try:
+                    self._port.clearPort()
+                except Exception:  # noqa: BLE001 - the port may be gone; nothing to flush
+                    pass
+
+    def _describe(self, dxl_id: int) -> str:
+        motor = self._by_id.get(dxl_id)
+        return f"id {dxl_id}" if motor is None else f"motor {motor.name!r} (id {dxl_id})"
+
+    def _check_status(self, rx: Any, result: int, dxl_id: int, nbytes: int | None,
+                      group: Sequence[int] = ()) -> tuple[bytes, int]:
+        """Validate one status packet; return ``(data, error byte)``."""
+        if result != _COMM_SUCCESS:
+            raise _comm_failure(result, (dxl_id,))
+        if rx is None or len(rx) < (9 if self.protocol == 2.0 else 6):
+            raise _Failure(PacketError, "status packet too short", (dxl_id,))
+        if self.protocol == 2.0:
+            got_id, length, error, start = rx[4], rx[5] | (rx[6] << 8), rx[8], 9
+            nparams = length - 4
+        else:
+            got_id, length, error, start = rx[2], rx[3], rx[4], 5
+            nparams = length - 2
+        if got_id != dxl_id and got_id in group:
+            raise _Failure(CommTimeoutError, f"no status packet (id {got_id} answered in its "
+                           "place)", (dxl_id,))
+        if got_id != dxl_id:
+            raise _Failure(PacketError, f"status packet from id {got_id}, expected {dxl_id}",
+                           (dxl_id,))
+        if nbytes is not None and nparams != nbytes:
+            raise _Failure(PacketError,
+                           f"status packet carries {nparams} data byte(s), expected {nbytes}",
+                           (dxl_id,))
+        data = bytes(rx[start:start + max(nparams, 0)])
+        if len(data) != max(nparams, 0):
+            raise _Failure(PacketError, "status packet shorter than its length field",
+                           (dxl_id,))
+        self._check_error_byte(error, dxl_id)
+        return data, error
+
+    def _check_error_byte(self, error: int, dxl_id: int) -> None:
+        """Raise for an instruction error; hardware alerts are the caller's business."""
+        if self.protocol == 2.0:
+            code = error & 0x7F
+            if code == _P2_ERR_CRC:
+                raise _Failure(ChecksumError, "servo reports a CRC error in our packet",
+                               (dxl_id,))
+            if code:
+                name = _P2_CODES.get(code, f"error {code}")
+                raise _Failure(ServoHardwareError, f"servo refused the instruction: {name}",
+                               (dxl_id,), retry=False, code=code)
+        elif error & _P1_CHECKSUM_BIT:
+            raise _Failure(ChecksumError, "servo reports a checksum error in our packet",
+                           (dxl_id,))
+
+    def _alert(self, error: int) -> bool:
+        if self.protocol == 2.0:
+            return bool(error & _P2_ALERT)
+        return bool(error & ~_P1_CHECKSUM_BIT & 0x7F)
+
+    def _read_raw(self, m: MotorConfig, address: int, size: int) -> tuple[bytes, int]:
+        ph, port = self._ph, self._port
+        result = ph.readTx(port, m.id, address, size)
+        if result != _COMM_SUCCESS:
+            raise _comm_failure(result, (m.id,))
+        rx, result = ph.rxPacket(port, False) if self.protocol == 2.0 else ph.rxPacket(port)
+        return self._check_status(rx, result, m.id, size)
+
+    def _read(self, m: MotorConfig, field: str, *, tries: int | None = None,
+              allow_alert: bool = False) -> int:
+        """Read one field of one motor (sign-decoded); a hardware alert raises."""
+        fld = m.spec.field(field)
+        data, error = self._run(f"reading {field}", [m],
+                                lambda: self._read_raw(m, fld.address, fld.size),
+                                self.retries if tries is None else tries)
+        if not allow_alert and self._alert(error):
+            self._raise_alert([m])
+        raw = int.from_bytes(data, "little")
+        return to_signed(raw, fld.size) if fld.signed else raw
+
+    def _write(self, m: MotorConfig, field: str, value: int, *, tries: int | None = None,
+               allow_alert: bool = True) -> int:
+        """Write one field of one motor and check its status; return the error byte."""
+        fld = m.spec.field(field)
+        raw = to_unsigned(int(value), fld.size) if value < 0 else int(value)
+        data = list(raw.to_bytes(fld.size, "little"))
+
+        def op() -> int:
+            result, error = self._ph.writeTxRx(self._port, m.id, fld.address, fld.size, data)
+            if result != _COMM_SUCCESS:
+                raise _comm_failure(result, (m.id,))
+            self._check_error_byte(error, m.id)
+            return int(error)
+
+        error = self._run(f"writing {field}={value}", [m], op,
+                          self.retries if tries is None else tries)
+        if not allow_alert and self._alert(error):
+            self._raise_alert([m])
+        return error
+
+    def _read_many(self, motors: Sequence[MotorConfig], field: str) -> dict[int, int]:
+        """Read one field of several motors: sync read on 2.0, one by one on 1.0."""
+        if self.protocol == 1.0 or len(motors) == 1:
+            return {m.id: self._read(m, field) for m in motors}
+        fld = motors[0].spec.field(field)
+        ids = [m.id for m in motors]
+
+        def op() -> dict[int, tuple[bytes, int]]:
+            result = self._ph.syncReadTx(self._port, fld.address, fld.size, ids, len(ids),
+                                         False)
+            if result != _COMM_SUCCESS:
+                raise _comm_failure(result, tuple(ids))
+            out = {}
+            for dxl_id in ids:
+                rx, result = self._ph.rxPacket(self._port, False)
+                out[dxl_id] = self._check_status(rx, result, dxl_id, fld.size, ids)
+            return out
+
+        replies = self._run(f"sync-reading {field}", motors, op, self.retries)
+        alerted = [self._by_id[i] for i, (_, err) in replies.items() if self._alert(err)]
+        if alerted:
+            self._raise_alert(alerted)
+        values = {}
+        for dxl_id, (data, _) in replies.items():
+            raw = int.from_bytes(data, "little")
+            values[dxl_id] = to_signed(raw, fld.size) if fld.signed else raw
+        return values
+
+    def _write_many(self, field: str, values: Mapping[MotorConfig, int]) -> None:
+        """Sync write one field of several motors (no status packets on a sync write)."""
+        import dynamixel_sdk
+
+        motors = list(values)
+        fld = motors[0].spec.field(field)
+
+        params = {}
+        for m, value in values.items():
+            raw = to_unsigned(int(value), fld.size) if value < 0 else int(value)
+            params[m.id] = list(raw.to_bytes(fld.size, "little"))
+
+        def op() -> None:
+            group = dynamixel_sdk.GroupSyncWrite(self._port, self._ph, fld.address, fld.size)
+            for dxl_id, data in params.items():
+                group.addParam(dxl_id, data)
+            result = group.txPacket()
+            if result != _COMM_SUCCESS:
+                raise _comm_failure(result, tuple(m.id for m in motors))
+
+        self._run(f"sync-writing {field}", motors, op, self.retries)
+
+    def _ping(self, motor: MotorConfig) -> int:
+        """Model number of the servo of ``motor``."""
+        dxl_id = motor.id
+        if self.protocol == 1.0:
+            fld = motor.spec.field("model_number")
+            data, _ = self._run("ping", [motor],
+                                lambda: self._read_raw(motor, fld.address, fld.size),
+                                self.retries)
+            return int.from_bytes(data, "little")
+
+        def op() -> int:
+            model, result, error = self._ph.ping(self._port, dxl_id)
+            if result != _COMM_SUCCESS:
+                raise _comm_failure(result, (dxl_id,))
+            return int(model)
+
+        return self._run("ping", [motor], op, self.retries)
+
+    # --- hardware errors --------------------------------------------------------------
+    def read_hardware_errors(self, names: Sequence[str] | None = None
+                             ) -> dict[str, tuple[str, ...]]:
+        """Hardware error bits of each motor by name (empty tuple: no error).
+
+        X series: the Hardware Error Status register (address 70); Protocol 1.0: the
+        error byte of a status packet.
+        """
+        out = {}
+        for m in self._select(names):
+            bits = self._hardware_bits(m)
+            table = X_HARDWARE_ERROR_BITS if self.protocol == 2.0 else P1_ERROR_BITS
+            out[m.name] = decode_error_bits(bits, table)
+        return out
+
+    def _hardware_bits(self, m: MotorConfig) -> int:
+        if self.protocol == 2.0:
+            return self._read(m, "hardware_error_status", allow_alert=True)
+        fld = m.spec.field("present_temperature")
+        _, error = self._run("reading the error byte", [m],
+                             lambda: self._read_raw(m, fld.address, fld.size), self.retries)
+        return error & ~_P1_CHECKSUM_BIT & 0x7F
+
+    def _raise_alert(self, motors: Sequence[MotorConfig]) -> None:
+        parts = []
+        code = 0
+        for m in motors:
+            try:
+                bits = self._hardware_bits(m)
+            except CommunicationError as err:
+                parts.append(f"motor {m.name!r} (id {m.id}): hardware alert, status unread "
+                             f"({err})")
+                continue
+            code |= bits
+            table = X_HARDWARE_ERROR_BITS if self.protocol == 2.0 else P1_ERROR_BITS
+            names = ", ".join(decode_error_bits(bits, table)) or "unknown"
+            parts.append(f"motor {m.name!r} (id {m.id}): {names} (0x{bits:02X})")
+        hint = "; call reboot(name)" if self.protocol == 2.0 else "; remove the cause"
+        raise ServoHardwareError("hardware error: " + "; ".join(parts) + hint,
+                                 ids=tuple(m.id for m in motors), code=code)
+
+    def reboot(self, name: str) -> None:
+        """Reboot one X-series servo (clears its hardware error), then restore its mode,
+        watchdog, goal current and torque.
+
+        Raises
+        ------
+        ConfigurationError
+            On Protocol 1.0, which has no reboot instruction.
+        CommTimeoutError
+            The servo did not answer within ``reboot_timeout``.
+        """
+        m = self._motor(name)
+        if self.protocol != 2.0:
+            raise ConfigurationError("Protocol 1.0 servos have no reboot instruction; "
+                                     "remove the cause of the error or power-cycle")
+
+        def op() -> None:
+            result, error = self._ph.reboot(self._port, m.id)
+            if result != _COMM_SUCCESS:
+                raise _comm_failure(result, (m.id,))
+
+        self._run("reboot", [m], op, self.safety_retries)
+        deadline = self._clock() + self.reboot_timeout
+        while True:
+            try:
+                self._ping(m)
+                break
+            except CommunicationError:
+                if self._clock() >= deadline:
+                    raise
+                self._sleep(0.05)
+        mode = self._modes.pop(m.name, self.default_mode)
+        torque = self._torque.get(m.name, False)
+        self._torque[m.name] = False
+        self.set_operating_mode(m.name, mode, force=True)
+        if m.spec.has_current:
+            self._write(m, "goal_current", amps_to_current(m.current_limit, m.spec))
+        if torque:
+            self.set_torque(True, [m.name])
+
+    # --- ServoBus ---------------------------------------------------------------------
+    def _motor(self, name: str) -> MotorConfig:
+        try:
+            return self._motors[name]
+        except KeyError as err:
+            raise ConfigurationError(
+                f"unknown motor {name!r} (motors: {', '.join(self._motors)})") from err
+
+    def _select(self, names: Sequence[str] | None) -> list[MotorConfig]:
+        if names is None:
+            return list(self._motors.values())
+        if isinstance(names, str):
+            names = [names]
+        return [self._motor(n) for n in names]
+
+    def read_positions(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        """Joint angles, rad."""
+        motors = self._select(names)
+        raw = self._read_many(motors, "present_position")
+        return {m.name: m.ticks_to_joint(raw[m.id]) for m in motors}
+
+    def read_velocities(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        """Joint velocities, rad/s."""
+        motors = self._select(names)
+        if self.protocol == 2.0:
+            raw = self._read_many(motors, "present_velocity")
+        else:
+            raw = {i: decode_sign_magnitude(v)
+                   for i, v in self._read_many(motors, "present_speed").items()}
+        return {m.name: m.direction * velocity_to_rad_s(raw[m.id], m.spec) for m in motors}
+
+    def read_currents(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        """Motor currents, A (sign of the joint direction)."""
+        motors = self._select(names)
+        for m in motors:
+            if not m.spec.has_current:
+                raise ConfigurationError(f"motor {m.name!r}: {m.model} has no current sensing")
+        raw = self._read_many(motors, "present_current")
+        return {m.name: m.direction * current_to_amps(raw[m.id], m.spec) for m in motors}
+
+    def _goals(self, goals: Mapping[str, float], what: str) -> dict[MotorConfig, float]:
+        if not isinstance(goals, Mapping) or not goals:
+            raise ConfigurationError(f"{what} goals must be a non-empty mapping of name to value")
+        out = {}
+        for name, value in goals.items():
+            m = self._motor(name)
+            out[m] = check_scalar(f"{what} goal of {name!r}", value, error=SafetyLimitError)
+        return out
+
+    def write_goal_positions(self, goals: Mapping[str, float]) -> None:
+        """Command joint angles, rad; every goal is checked against its limits first.
+
+        Raises
+        ------
+        SafetyLimitError
+            A goal is outside its motor's ``position_limits`` (nothing is sent).
+        """
+        checked = self._goals(goals, "position")
+        ticks = {}
+        for m, angle in checked.items():
+            lo, hi = m.position_limits
+            if not lo <= angle <= hi:
+                raise SafetyLimitError(
+                    f"goal position {angle:.4f} rad for motor {m.name!r} (id {m.id}) is "
+                    f"outside its limits [{lo:.4f}, {hi:.4f}] rad; nothing sent")
+            ticks[m] = m.joint_to_ticks(angle)
+        self._write_many("goal_position", ticks)
+
+    def write_goal_currents(self, goals: Mapping[str, float]) -> None:
+        """Command currents, A (X series); each is checked against ``current_limit`` first.
+
+        Raises
+        ------
+        SafetyLimitError
+            A goal exceeds its motor's current limit (nothing is sent).
+        ConfigurationError
+            A motor has no current control (Protocol 1.0 models).
+        """
+        checked = self._goals(goals, "current")
+        units = {}
+        for m, amps in checked.items():
+            if not m.spec.has_current:
+                raise ConfigurationError(f"motor {m.name!r}: {m.model} has no current control")
+            if abs(amps) > m.current_limit:
+                raise SafetyLimitError(
+                    f"goal current {amps:.4f} A for motor {m.name!r} (id {m.id}) exceeds its "
+                    f"limit {m.current_limit:.4f} A; nothing sent")
+            units[m] = amps_to_current(m.direction * amps, m.spec)
+        self._write_many("goal_current", units)
+
+    def write_goal_velocities(self, goals: Mapping[str, float]) -> None:
+        """Command joint velocities, rad/s (velocity mode; wheel mode on Protocol 1.0).
+
+        Raises
+        ------
+        SafetyLimitError
+            A goal exceeds its motor's velocity limit (nothing is sent).
+        """
+        checked = self._goals(goals, "velocity")
+        units = {}
+        for m, vel in checked.items():
+            if abs(vel) > m.max_velocity:
+                raise SafetyLimitError(
+                    f"goal velocity {vel:.4f} rad/s for motor {m.name!r} (id {m.id}) exceeds "
+                    f"its limit {m.max_velocity:.4f} rad/s; nothing sent")
+            units[m] = rad_s_to_velocity(m.direction * vel, m.spec)
+        if self.protocol == 2.0:
+            self._write_many("goal_velocity", units)
+        else:
+            self._write_many("moving_speed",
+                             {m: encode_sign_magnitude(max(-1023, min(1023, u)))
+                              for m, u in units.items()})
+
+    def set_operating_mode(self, name: str, mode: OperatingMode, *, force: bool = False
+                           ) -> None:
+        """Set a motor's mode (torque off while the EEPROM changes, then restored).
+
+        The X series Bus Watchdog is armed in velocity, current and PWM modes (so a dead
+        host stops the motor) and disarmed in the position modes. On Protocol 1.0 the
+        position modes are joint mode with CW/CCW limits from ``position_limits`` and
+        velocity is wheel mode.
+        """
+        m = self._motor(name)
+        mode = OperatingMode(mode)
+        if not force and self._modes.get(m.name) is mode:
+            return
+        if self.protocol == 2.0:
+            self._set_mode_x(m, mode)
+        else:
+            self._set_mode_p1(m, mode)
+        self._modes[m.name] = mode
+
+    def _set_mode_x(self, m: MotorConfig, mode: OperatingMode) -> None:
+        code = X_OPERATING_MODES[mode]
+        watchdog = self._watchdog_units if mode in _WATCHDOG_MODES else 0
+        current = self._read(m, "operating_mode", allow_alert=True)
+        if current != code:
+            self.write_eeprom(m.name, "operating_mode", code)
+        self._write(m, "bus_watchdog", 0)  # also clears a tripped watchdog
+        if watchdog:
+            self._write(m, "bus_watchdog", watchdog)
+
+    def _set_mode_p1(self, m: MotorConfig, mode: OperatingMode) -> None:
+        if mode not in _P1_MODES:
+            raise ConfigurationError(f"motor {m.name!r}: Protocol 1.0 servos have no "
+                                     f"{mode.value} mode")
+        if mode is OperatingMode.VELOCITY:
+            cw = ccw = 0
+        else:
+            a, b = (m.joint_to_ticks(v) for v in m.position_limits)
+            cw, ccw = min(a, b), max(a, b)
+        if self._read(m, "cw_angle_limit", allow_alert=True) != cw:
+            self.write_eeprom(m.name, "cw_angle_limit", cw)
+        if self._read(m, "ccw_angle_limit", allow_alert=True) != ccw:
+            self.write_eeprom(m.name, "ccw_angle_limit", ccw)
+
+    def set_torque(self, enabled: bool, names: Sequence[str] | None = None) -> None:
+        """Torque on or off, motor by motor: one failure never skips the others.
+
+        Torque off is a safety write (``safety_retries`` tries, hardware alerts
+        ignored). Torque on refuses a motor with a hardware error.
+        """
+        errors: list[Exception] = []
+        for m in self._select(names):
+            try:
+                if enabled:
+                    self._write(m, "torque_enable", 1, allow_alert=False)
+                else:
+                    self._write(m, "torque_enable", 0, tries=self.safety_retries)
+                self._torque[m.name] = bool(enabled)
+            except (CommunicationError, HardwareFault) as err:
+                errors.append(err)
+        if errors:
+            first = errors[0]
+            for other in errors[1:]:
+                first.add_note(f"also: {other}")
+            raise first
+
+    def write_eeprom(self, name: str, field: str, value: int) -> None:
+        """Write an EEPROM field with torque off, confirm it by reading back, then
+        restore the torque.
+
+        Raises
+        ------
+        ConfigurationError
+            ``field`` is not in EEPROM.
+        ServoHardwareError
+            The value read back differs from the one written.
+        """
+        m = self._motor(name)
+        fld = m.spec.field(field)
+        if fld.address >= m.spec.eeprom_end:
+            raise ConfigurationError(f"{field} is not an EEPROM field of the {m.model}")
+        torque = bool(self._read(m, "torque_enable", allow_alert=True))
+        if torque:
+            self._write(m, "torque_enable", 0, tries=self.safety_retries)
+        self._write(m, field, value)
+        back = self._read(m, field, allow_alert=True)
+        if back != value:
+            raise ServoHardwareError(
+                f"EEPROM write of {field} on motor {m.name!r} (id {m.id}) not confirmed: "
+                f"wrote {value}, read back {back}", ids=(m.id,))
+        if torque:
+            self._write(m, "torque_enable", 1)
+
+    def read_register(self, name: str, field: str) -> int:
+        """Raw (sign-decoded) value of any control-table field, for diagnostics."""
+        return self._read(self._motor(name), field, allow_alert=True)
+
+    # --- recovery and end state -------------------------------------------------------
+    def reconnect(self, port: str | None = None, *, baudrate: int | None = None,
+                  latency_ms: float | None = None) -> None:
+        """Reopen the port (same path, or ``port``, e.g. from :func:`find_port_by_serial`)
+        and connect again, all or nothing; the modes set before are restored."""
+        path = self.port_name if port is None else port
+        baud = int(getattr(self._port, "baudrate", 57600)) if baudrate is None else baudrate
+        latency = getattr(self._port, "latency_ms", None) if latency_ms is None else latency_ms
+        with self._lock:
+            try:
+                self._port.closePort()
+            except Exception:  # noqa: BLE001 - the old port is gone anyway
+                pass
+            handler = open_port_handler(path, baud, latency_ms=latency)
+            self._port = handler
+            self._disconnected = None
+            self._closed = False
+        modes = dict(self._modes)
+        self._modes.clear()
+        try:
+            self.connect()
+            for name, mode in modes.items():
+                self.set_operating_mode(name, mode)
+        except BaseException:
+            self.close()
+            raise
+
+    def apply_end_policy(self) -> dict[str, BaseException]:
+        """Apply :attr:`end_policy` motor by motor; return the motors it could not treat."""
+        from ihmkit.hw.safety import apply_end_policy
+
+        hold = self.hold_current if self.protocol == 2.0 else None
+        return apply_end_policy(self, self.end_policy, park_positions=self.park_positions,
+                                hold_current=hold, tries=2, clock=self._clock,
+                                sleep=self._sleep)
+
+    def __enter__(self) -> DynamixelBus:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        try:
+            failures = self.apply_end_policy() if not self._closed else {}
+        finally:
+            self.close()
+        if failures:
+            detail = ", ".join(f"{n} ({type(e).__name__}: {e})" for n, e in failures.items())
+            message = f"end policy {self.end_policy.value} not applied to: {detail}"
+            if exc is None:
+                raise HardwareFault(message) from next(iter(failures.values()))
+            exc.add_note(message)
+        return False
+
+    def close(self) -> None:
+        """Close the port (idempotent). Motors keep their last state; use ``with bus:``
+        to apply the end policy first."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._port.closePort()
+        except Exception:  # noqa: BLE001 - closing a vanished port
+            pass
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else "open"
+        motors = ", ".join(f"{m.name}={m.id}" for m in self._motors.values())
+        return f"DynamixelBus({self.port_name!r}, protocol={self.protocol}, [{motors}], {state})"
+
+
+def _check_tries(name: str, value: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigurationError(f"{name} must be an int >= 1, got {value!r}")
+    return value
