@@ -130,6 +130,13 @@ class ArucoSetup:
         ``T_hand_camera``: maps camera-frame coordinates to hand-frame coordinates.
     dictionary : str
         Name of a predefined ``cv2.aruco`` dictionary, e.g. ``"DICT_4X4_50"``.
+    flat_markers : bool
+        The markers lie flat, facing the hand's +z (the usual planar-manipulation
+        rig). Each marker's estimated rotation is then replaced by the rotation about
+        the hand's z axis nearest to it before the marker-to-object offset is applied.
+        A small marker seen face-on has a poorly observed tilt (a few degrees of
+        error is common), which an offset of ``h`` turns into ``h * tilt`` of
+        position error; its centre and in-plane angle are well observed.
     """
 
     intrinsics: CameraIntrinsics
@@ -137,6 +144,7 @@ class ArucoSetup:
     markers: Mapping[int, np.ndarray]
     camera_to_hand: np.ndarray = field(default_factory=lambda: np.eye(4))
     dictionary: str = "DICT_4X4_50"
+    flat_markers: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.intrinsics, CameraIntrinsics):
@@ -228,9 +236,21 @@ def estimate_object_poses(
     """Object pose in the hand frame from each known marker in ``image`` (id -> pose)."""
     poses = {}
     for mid, cam_marker in estimate_marker_transforms(image, setup, detector).items():
-        hand_obj = setup.camera_to_hand @ cam_marker @ setup.markers[mid]
-        poses[mid] = planar_pose_from_transform(hand_obj)
+        hand_marker = setup.camera_to_hand @ cam_marker
+        if setup.flat_markers:
+            hand_marker = _flatten(hand_marker)
+        poses[mid] = planar_pose_from_transform(hand_marker @ setup.markers[mid])
     return poses
+
+
+def _flatten(mat: np.ndarray) -> np.ndarray:
+    """Keep a transform's translation; replace its rotation by the nearest about z."""
+    yaw = math.atan2(mat[1, 0] - mat[0, 1], mat[0, 0] + mat[1, 1])
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = np.eye(4)
+    out[:2, :2] = [[c, -s], [s, c]]
+    out[:3, 3] = mat[:3, 3]
+    return out
 
 
 def _fuse(poses: list[Pose2D]) -> Pose2D:

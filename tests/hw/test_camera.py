@@ -1,0 +1,283 @@
+"""ArucoPoseSource on synthetic frames that OpenCV renders with a known marker pose."""
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+cv2 = pytest.importorskip("cv2")
+
+from ihmkit.errors import ConfigurationError, StaleFeedbackError  # noqa: E402
+from ihmkit.hw.camera import (  # noqa: E402
+    ArucoPoseSource,
+    ArucoSetup,
+    CameraIntrinsics,
+    check_transform,
+    estimate_object_poses,
+    marker_corners,
+)
+from ihmkit.hw.interfaces import PoseSource  # noqa: E402
+
+WIDTH, HEIGHT = 640, 480
+MARKER = 0.03  # m
+DICT = "DICT_4X4_50"
+INTRINSICS = CameraIntrinsics.from_focal(800.0, 800.0, 320.0, 240.0)
+
+
+def rot_x(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_z(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def transform(rot, trans):
+    mat = np.eye(4)
+    mat[:3, :3] = rot
+    mat[:3, 3] = trans
+    return mat
+
+
+# The camera 0.30 m above the palm plane, looking down (optical axis along -z of the
+# hand), tilted 4 deg, image x along hand +x.
+CAMERA_TO_HAND = transform(rot_x(math.pi + math.radians(4.0)), [0.031, 0.085, 0.30])
+# Marker 7 is stuck on the object's top face 12 mm above the object frame, turned
+# 30 deg; marker 3 sits beside it on a wider object.
+MARKERS = {
+    7: transform(rot_z(math.radians(30.0)), [0.0, 0.0, -0.012]),
+    3: transform(rot_z(math.radians(-90.0)), [0.02, 0.0, -0.012]),
+}
+
+
+def object_to_marker(mid):
+    """T_marker_object of the setup, inverted: T_object_marker."""
+    return np.linalg.inv(MARKERS[mid])
+
+
+def render(hand_to_object, ids=(7,), background=110, marker_px=240, margin=60):
+    """Render the markers ``ids`` of an object at ``hand_to_object`` into a camera image."""
+    dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, DICT))
+    image = np.full((HEIGHT, WIDTH), background, dtype=np.uint8)
+    cam_from_hand = np.linalg.inv(CAMERA_TO_HAND)
+    for mid in ids:
+        marker = cv2.aruco.generateImageMarker(dictionary, mid, marker_px, borderBits=1)
+        padded = cv2.copyMakeBorder(marker, *(margin,) * 4, cv2.BORDER_CONSTANT, value=255)
+        cam_marker = cam_from_hand @ hand_to_object @ object_to_marker(mid)
+        rvec, _ = cv2.Rodrigues(cam_marker[:3, :3])
+        pts, _ = cv2.projectPoints(
+            marker_corners(MARKER), rvec, cam_marker[:3, 3], INTRINSICS.matrix, None
+        )
+        # Outer corners of the black square in the padded image (pixel-centre coordinates).
+        lo, hi = margin - 0.5, margin + marker_px - 0.5
+        src = np.array([[lo, lo], [hi, lo], [hi, hi], [lo, hi]], dtype=np.float32)
+        # The quiet zone goes with the marker: map the padded image's own corners too.
+        homography = cv2.getPerspectiveTransform(src, pts.reshape(4, 2).astype(np.float32))
+        warped = cv2.warpPerspective(padded, homography, (WIDTH, HEIGHT), flags=cv2.INTER_LINEAR)
+        mask = cv2.warpPerspective(
+            np.full_like(padded, 255), homography, (WIDTH, HEIGHT), flags=cv2.INTER_NEAREST
+        )
+        image[mask > 0] = warped[mask > 0]
+    return image
+
+
+def setup(ids=(7, 3)):
+    return ArucoSetup(
+        intrinsics=INTRINSICS,
+        marker_size=MARKER,
+        markers={mid: MARKERS[mid] for mid in ids},
+        camera_to_hand=CAMERA_TO_HAND,
+        dictionary=DICT,
+    )
+
+
+def random_object_pose(rng):
+    x = rng.uniform(0.005, 0.055)
+    y = rng.uniform(0.06, 0.11)
+    theta = rng.uniform(-math.pi, math.pi)
+    return (x, y, theta), transform(rot_z(theta), [x, y, 0.0])
+
+
+def angle_error(a, b):
+    return abs(math.remainder(a - b, 2 * math.pi))
+
+
+class ManualClock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+class FrameQueue:
+    """A VideoCapture-like source: read() -> (ok, image); (False, None) when empty."""
+
+    def __init__(self, frames=()):
+        self.frames = list(frames)
+        self.released = False
+
+    def read(self):
+        if self.frames:
+            return True, self.frames.pop(0)
+        return False, None
+
+    def release(self):
+        self.released = True
+
+
+def test_poses_recovered_within_1mm_1deg(rng):
+    cfg = setup(ids=(7,))
+    worst_pos, worst_ang = 0.0, 0.0
+    for _ in range(12):
+        (x, y, theta), hand_obj = random_object_pose(rng)
+        poses = estimate_object_poses(render(hand_obj), cfg)
+        assert set(poses) == {7}
+        pose = poses[7]
+        worst_pos = max(worst_pos, math.hypot(pose.x - x, pose.y - y))
+        worst_ang = max(worst_ang, angle_error(pose.theta, theta))
+    assert worst_pos < 1e-3
+    assert worst_ang < math.radians(1.0)
+
+
+def test_full_3d_marker_pose_without_offset(rng):
+    # flat_markers=False trusts the estimated tilt; with no marker-to-object lever arm
+    # the tilt error does not move the position.
+    cfg = ArucoSetup(INTRINSICS, MARKER, {7: np.eye(4)}, CAMERA_TO_HAND, DICT, flat_markers=False)
+    for _ in range(4):
+        _, hand_obj = random_object_pose(rng)
+        hand_marker = hand_obj @ object_to_marker(7)
+        pose = estimate_object_poses(render(hand_obj), cfg)[7]
+        assert math.hypot(pose.x - hand_marker[0, 3], pose.y - hand_marker[1, 3]) < 1e-3
+        yaw = math.atan2(hand_marker[1, 0], hand_marker[0, 0])
+        assert angle_error(pose.theta, yaw) < math.radians(1.0)
+
+
+def test_source_fuses_two_markers(rng):
+    clock = ManualClock()
+    (x, y, theta), hand_obj = random_object_pose(rng)
+    frames = FrameQueue([render(hand_obj, ids=(7, 3))])
+    with ArucoPoseSource(frames, setup(), clock=clock) as source:
+        assert isinstance(source, PoseSource)
+        assert source.update()
+        stamped = source.latest()
+        assert stamped.stamp == 0.0
+        assert math.hypot(stamped.pose.x - x, stamped.pose.y - y) < 1e-3
+        assert angle_error(stamped.pose.theta, theta) < math.radians(1.0)
+    assert frames.released
+
+
+def test_frame_without_marker_gives_no_pose():
+    empty = np.full((HEIGHT, WIDTH), 110, dtype=np.uint8)
+    assert estimate_object_poses(empty, setup()) == {}
+    with ArucoPoseSource(lambda: empty, setup(), clock=ManualClock()) as source:
+        assert not source.update()
+        assert source.frames_without_pose == 1
+        with pytest.raises(StaleFeedbackError, match="no object pose yet"):
+            source.latest()
+
+
+def test_unknown_marker_is_ignored(rng):
+    _, hand_obj = random_object_pose(rng)
+    image = render(hand_obj, ids=(3,))
+    assert estimate_object_poses(image, setup(ids=(7,))) == {}
+
+
+def test_colour_frames_are_accepted(rng):
+    (x, y, _), hand_obj = random_object_pose(rng)
+    bgr = cv2.cvtColor(render(hand_obj), cv2.COLOR_GRAY2BGR)
+    pose = estimate_object_poses(bgr, setup())[7]
+    assert math.hypot(pose.x - x, pose.y - y) < 1e-3
+
+
+def test_camera_goes_stale(rng):
+    clock = ManualClock()
+    _, hand_obj = random_object_pose(rng)
+    frames = FrameQueue([render(hand_obj)])
+    with ArucoPoseSource(frames, setup(), max_age=0.1, clock=clock) as source:
+        assert source.update()
+        clock.now = 0.05
+        assert source.latest().stamp == 0.0
+        clock.now = 0.5
+        assert not source.update()  # the camera delivers nothing any more
+        with pytest.raises(StaleFeedbackError, match="s old"):
+            source.latest()
+        assert source.latest(max_age=1.0).stamp == 0.0  # a looser caller still gets it
+
+
+def test_background_thread_updates_and_stops(rng):
+    _, hand_obj = random_object_pose(rng)
+    image = render(hand_obj)
+    got_frame = threading.Event()
+
+    def frames():
+        got_frame.set()
+        return image
+
+    source = ArucoPoseSource(frames, setup(), max_age=5.0)
+    source.start()
+    try:
+        assert got_frame.wait(10.0)
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            try:
+                source.latest()
+                break
+            except StaleFeedbackError:
+                time.sleep(0.01)
+        assert source.latest().pose is not None
+    finally:
+        source.close()
+    source.close()
+    assert source._thread is not None and not source._thread.is_alive()
+
+
+def test_frame_source_error_is_reported_as_stale():
+    def broken():
+        raise OSError("camera unplugged")
+
+    source = ArucoPoseSource(broken, setup())
+    source.start()
+    source._thread.join(timeout=10.0)
+    with pytest.raises(StaleFeedbackError) as info:
+        source.latest()
+    assert isinstance(info.value.__cause__, OSError)
+    source.close()
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"marker_size": 0.0},
+        {"markers": {}},
+        {"markers": {7: np.eye(3)}},
+        {"markers": {7: np.diag([1.0, 1.0, -1.0, 1.0])}},
+        {"camera_to_hand": 2 * np.eye(4)},
+        {"dictionary": "4X4"},
+    ],
+    ids=["size", "no-markers", "shape", "reflection", "scaled", "dict-name"],
+)
+def test_setup_validation(kwargs):
+    base = dict(intrinsics=INTRINSICS, marker_size=MARKER, markers={7: np.eye(4)})
+    base.update(kwargs)
+    with pytest.raises(ConfigurationError):
+        ArucoSetup(**base)
+
+
+def test_intrinsics_validation():
+    with pytest.raises(ConfigurationError):
+        CameraIntrinsics(np.eye(3) * -1)
+    with pytest.raises(ConfigurationError):
+        CameraIntrinsics.from_focal(800, 800, 320, 240, distortion=[0.1, 0.2, 0.3])
+    with pytest.raises(ConfigurationError):
+        check_transform("T", np.ones((4, 4)))
+
+
+def test_unknown_dictionary_name():
+    cfg = ArucoSetup(INTRINSICS, MARKER, {7: np.eye(4)}, dictionary="DICT_NOPE")
+    with pytest.raises(ConfigurationError, match="DICT_NOPE"):
+        ArucoPoseSource(lambda: None, cfg)
