@@ -53,6 +53,7 @@ _POSITION_MODES = (
     OperatingMode.EXTENDED_POSITION,
     OperatingMode.CURRENT_BASED_POSITION,
 )
+_UNGUARDED_MODES = (OperatingMode.VELOCITY, OperatingMode.CURRENT, OperatingMode.PWM)
 _CURRENT_SPAN = 0.1  # rad of position error at which a position loop saturates its current
 
 
@@ -76,6 +77,12 @@ class FakeMotor:
         First-order time constant of the position loop, s.
     position : float
         Initial position, rad.
+    bus_watchdog : float, optional
+        The servo's own Bus Watchdog, s (address 98 on X series): in velocity, current
+        or PWM mode the servo stops (goal velocity and goal current set to 0) when no
+        packet has reached it for this long, so a dead host or an unplugged adapter
+        stops the motor. The next write that reaches it re-arms it (a simplification
+        of the real reset by writing 0). None: no watchdog.
     """
 
     name: str
@@ -86,6 +93,7 @@ class FakeMotor:
     max_current: float = 3.2
     time_constant: float = 0.05
     position: float = 0.0
+    bus_watchdog: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -100,6 +108,9 @@ class FakeMotor:
                 f"FakeMotor.{field_name}", getattr(self, field_name), positive=True
             )
             object.__setattr__(self, field_name, value)
+        if self.bus_watchdog is not None:
+            value = check_scalar("FakeMotor.bus_watchdog", self.bus_watchdog, positive=True)
+            object.__setattr__(self, "bus_watchdog", value)
         if not self.min_position < self.max_position:
             raise ConfigurationError(
                 f"motor {self.name!r}: min_position must be < max_position, "
@@ -125,6 +136,8 @@ class _Servo:
         "mode",
         "torque",
         "error_code",
+        "since_contact",
+        "watchdog_tripped",
     )
 
     def __init__(self, cfg: FakeMotor) -> None:
@@ -138,10 +151,28 @@ class _Servo:
         self.mode = OperatingMode.CURRENT_BASED_POSITION
         self.torque = False
         self.error_code = 0
+        self.since_contact = 0.0
+        self.watchdog_tripped = False
+
+    def contact(self, write: bool) -> None:
+        """A packet reached the servo (a write also re-arms a tripped bus watchdog)."""
+        self.since_contact = 0.0
+        if write:
+            self.watchdog_tripped = False
 
     def step(self, dt: float) -> None:
         cfg = self.cfg
-        if not self.torque or self.error_code:
+        self.since_contact += dt
+        if (
+            cfg.bus_watchdog is not None
+            and not self.watchdog_tripped
+            and self.since_contact > cfg.bus_watchdog
+            and self.mode in _UNGUARDED_MODES
+        ):
+            self.watchdog_tripped = True
+            self.goal_velocity = 0.0
+            self.goal_current = 0.0
+        if not self.torque or self.error_code or self.watchdog_tripped:
             self.velocity = 0.0
             self.current = 0.0
             return
@@ -294,6 +325,8 @@ class FakeServoBus(_Clocked):
     def _begin(self, op: str, kind: str, names: Sequence[str]) -> None:
         self.faults.check(op, kind, names)
         self._sync()
+        for n in names:
+            self._servos[n].contact(kind == "write")
         bad = [n for n in names if self._servos[n].error_code]
         if bad:
             ids = tuple(self._servos[n].cfg.id for n in bad)
@@ -379,6 +412,8 @@ class FakeServoBus(_Clocked):
         else:  # torque off is allowed on a servo in hardware error: only comm faults stop it
             self.faults.check("set_torque", "write", sel)
             self._sync()
+            for n in sel:
+                self._servos[n].contact(True)
         for n in sel:
             self._servos[n].torque = bool(enabled)
 
@@ -413,6 +448,11 @@ class FakeServoBus(_Clocked):
         servo.torque = False
         servo.goal_position = servo.position
 
+    @property
+    def error_counts(self) -> dict[str, int]:
+        """Failed operations per motor so far (injected faults and hardware errors)."""
+        return dict(self.faults.error_counts)
+
     def clear_faults(self) -> None:
         """Drop pending comm faults, reconnect and clear every hardware error."""
         self.faults.clear()
@@ -437,6 +477,7 @@ class FakeServoBus(_Clocked):
             "mode": s.mode,
             "torque": s.torque,
             "error_code": s.error_code,
+            "watchdog_tripped": s.watchdog_tripped,
         }
 
     def motor(self, name: str) -> FakeMotor:

@@ -339,3 +339,37 @@ def test_pose_source_faults():
     with pytest.raises(CommTimeoutError):
         src.latest()
     assert src.latest().pose.y == 0.1
+
+
+def test_bus_watchdog_stops_a_current_mode_finger_when_the_host_goes_quiet():
+    bus = FakeServoBus([FakeMotor("left", 20, max_position=3.0, bus_watchdog=0.1)])
+    bus.set_operating_mode("left", OperatingMode.CURRENT)
+    bus.write_goal_currents({"left": 0.48})  # 15 % of the current limit, as in a VF slide
+    bus.set_torque(True)
+    for _ in range(10):  # the host talks every 10 ms: the watchdog stays quiet
+        bus.step(0.01)
+        bus.read_positions()
+    assert bus.read_velocities()["left"] > 0.0
+    bus.disconnect()
+    bus.step(0.09)
+    assert bus.true_state("left")["velocity"] > 0.0  # not yet
+    bus.step(0.02)
+    state = bus.true_state("left")
+    assert state["watchdog_tripped"] and state["velocity"] == 0.0
+    where = state["position"]
+    bus.step(1.0)
+    assert bus.true_state("left")["position"] == where
+    bus.reconnect()
+    bus.write_goal_currents({"left": 0.48})  # a write re-arms it
+    bus.step(0.05)
+    assert bus.true_state("left")["position"] > where
+
+
+def test_bus_watchdog_leaves_position_modes_alone():
+    bus = FakeServoBus([FakeMotor("a", 1, bus_watchdog=0.05)])
+    bus.set_torque(True)
+    bus.write_goal_positions({"a": 0.5})
+    bus.step(2.0)
+    assert not bus.true_state("a")["watchdog_tripped"]
+    assert bus.read_positions()["a"] == pytest.approx(0.5)
+    assert bus.error_counts == {}

@@ -20,6 +20,7 @@ from ihmkit.errors import (
     ServoHardwareError,
     StaleFeedbackError,
 )
+from ihmkit.hw.fakes import FakeMotor
 from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.hw.loop import LoopResult, run_loop
 from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog, read_run_log
@@ -230,3 +231,36 @@ def test_slow_tick_is_counted_as_overrun():
     # late ticks are skipped, never run back to back
     assert all(b - a >= 0.025 - 1e-9 for a, b in zip(starts, starts[1:], strict=False))
     assert hand.clock() >= 0.1
+
+
+def test_unplugged_bus_in_current_mode_is_stopped_by_the_servo_bus_watchdog(tmp_path):
+    """The host cannot reach an unplugged bus; the servos' own watchdog makes it safe."""
+    left = FakeMotor("left", 20, max_position=math.pi, position=1.9, bus_watchdog=0.1)
+    hand = SimulatedHand.vf_hand(left=left)
+    hand.bus.set_operating_mode("left", OperatingMode.CURRENT)
+    hand.bus.set_torque(True)
+    hand.at(FAULT_AT, hand.bus.disconnect)
+
+    def tick(now):
+        hand.bus.read_positions()
+        hand.bus.write_goal_currents({"left": 0.1})
+        return None
+
+    path = tmp_path / "unplug.jsonl"
+    with pytest.raises(DisconnectedError):
+        with RunLog(path, clock=hand.clock) as log:
+            run_loop(
+                tick,
+                rate_hz=RATE,
+                duration=1.0,
+                clock=hand.clock,
+                sleep=hand.clock.sleep,
+                guard=SafeStateGuard(hand.bus, EndPolicy.TORQUE_OFF, log=log, tries=3),
+                log=log,
+            )
+    raised_at = hand.clock()
+    assert raised_at <= FAULT_AT + BOUND
+    assert set(read_run_log(path)[-3]["failures"]) == {"left", "right"}
+    hand.step(0.15)
+    state = hand.bus.true_state("left")
+    assert state["watchdog_tripped"] and state["velocity"] == 0.0
