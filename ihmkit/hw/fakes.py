@@ -339,6 +339,7 @@ class FakeServoBus(_Clocked):
             )
 
     def read_positions(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        """Present positions, rad, of ``names`` (default all), with the optional noise."""
         sel = self._select(names)
         self._begin("read_positions", "read", sel)
         out = {n: self._servos[n].position for n in sel}
@@ -348,11 +349,13 @@ class FakeServoBus(_Clocked):
         return out
 
     def read_velocities(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        """Present velocities, rad/s."""
         sel = self._select(names)
         self._begin("read_velocities", "read", sel)
         return {n: self._servos[n].velocity for n in sel}
 
     def read_currents(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        """Present currents, A."""
         sel = self._select(names)
         self._begin("read_currents", "read", sel)
         return {n: self._servos[n].current for n in sel}
@@ -372,6 +375,7 @@ class FakeServoBus(_Clocked):
         return out
 
     def write_goal_positions(self, goals: Mapping[str, float]) -> None:
+        """Goal positions, rad; all checked against the limits before any is written."""
         checked = self._checked_goals(
             goals, "goal position", lambda c: (c.min_position, c.max_position)
         )
@@ -380,6 +384,7 @@ class FakeServoBus(_Clocked):
             self._servos[n].goal_position = v
 
     def write_goal_velocities(self, goals: Mapping[str, float]) -> None:
+        """Goal velocities, rad/s, within the speed limit (used in velocity mode)."""
         checked = self._checked_goals(
             goals, "goal velocity", lambda c: (-c.max_velocity, c.max_velocity)
         )
@@ -388,6 +393,7 @@ class FakeServoBus(_Clocked):
             self._servos[n].goal_velocity = v
 
     def write_goal_currents(self, goals: Mapping[str, float]) -> None:
+        """Goal currents, A, within the current limit (current and current-based modes)."""
         checked = self._checked_goals(
             goals, "goal current", lambda c: (-c.max_current, c.max_current)
         )
@@ -396,6 +402,7 @@ class FakeServoBus(_Clocked):
             self._servos[n].goal_current = v
 
     def set_operating_mode(self, name: str, mode: OperatingMode) -> None:
+        """Switch one servo's mode; entering a position mode resets its goal to here."""
         (name,) = self._select([name])
         if not isinstance(mode, OperatingMode):
             raise ConfigurationError(f"mode must be an OperatingMode, got {mode!r}")
@@ -406,6 +413,7 @@ class FakeServoBus(_Clocked):
         servo.mode = mode
 
     def set_torque(self, enabled: bool, names: Sequence[str] | None = None) -> None:
+        """Torque on or off for ``names`` (default all); off works despite a hardware error."""
         sel = self._select(names)
         if enabled:
             self._begin("set_torque", "write", sel)
@@ -519,6 +527,7 @@ class FakeFrictionBoard(_Clocked):
         self.switches = 0
 
     def set_friction(self, finger: Finger, friction: Friction) -> None:
+        """Move one surface; blocks ``switch_delay`` and returns once it is confirmed."""
         try:
             finger, friction = Finger(finger), Friction(friction)
         except ValueError as err:
@@ -532,6 +541,7 @@ class FakeFrictionBoard(_Clocked):
             self.switches += 1
 
     def read_friction(self) -> dict[Finger, Friction]:
+        """Both surfaces as the board reports them."""
         self.faults.check("read_friction", "read", ("left", "right"))
         return dict(self._state)
 
@@ -580,6 +590,7 @@ class FakeGripper(_Clocked):
         self.faults = FaultInjector("FakeGripper")
 
     def command_separation(self, separation: float) -> None:
+        """Goal separation, m, within the limits."""
         sep = check_scalar("separation", separation)
         lo, hi = self.limits
         if not lo <= sep <= hi:
@@ -589,6 +600,7 @@ class FakeGripper(_Clocked):
         self._goal = sep
 
     def read_separation(self) -> tuple[float, float]:
+        """``(separation, separation_rate)``, m and m/s."""
         self.faults.check("read_separation", "read")
         self._sync()
         return self._sep, self._rate
@@ -660,6 +672,7 @@ class FakePoseSource(_Faulty):
         self._latest = StampedPose(pose, stamp)
 
     def latest(self, max_age: float | None = None) -> StampedPose:
+        """The newest pose; :class:`StaleFeedbackError` when none or older than ``max_age``."""
         self.faults.check("latest", "read")
         if self._latest is None:
             raise StaleFeedbackError("FakePoseSource: no pose observed yet")

@@ -150,6 +150,22 @@ def apply_end_policy(
 ) -> dict[str, BaseException]:
     """Put every motor of ``bus`` in the state ``policy`` defines, motor by motor.
 
+    Per motor, each step below gets ``tries`` attempts:
+
+    * ``HOLD``: read the present position, set current-based position mode, write the
+      goal current (when ``hold_current`` is given), write the goal position = present
+      position, torque on. If any step fails: torque off instead.
+    * ``PARK_THEN_RELEASE``: set position mode (current-based when ``hold_current``
+      is given), goal current, goal = park position, torque on; then wait (polling
+      positions) until every parked motor is within 0.02 rad of its goal or
+      ``park_timeout`` passes; then torque off each. A motor that cannot be parked is
+      torqued off at once.
+    * ``TORQUE_OFF``: torque off.
+
+    The ``HOLD`` sequence changes the operating mode with torque on; a driver whose
+    servo needs torque off for that (an EEPROM field) turns it off and back on inside
+    ``set_operating_mode``.
+
     Parameters
     ----------
     bus : ServoBus

@@ -353,6 +353,12 @@ class SimulatedHand:
             names=names,
         )
 
+    def close(self) -> None:
+        """Close every device of the hand (idempotent)."""
+        for device in (self.pose_source, self.gripper, self.friction_board, self.bus):
+            if device is not None:
+                device.close()
+
     @property
     def true_pose(self) -> Pose2D:
         """The plant's object pose (ground truth)."""

@@ -199,3 +199,29 @@ def test_example_sim_hand_check_runs(tmp_path, capsys, monkeypatch):
     assert records[-1]["outcome"] == "ok"
     modes = {str(r["mode"]) for r in records if r["event"] == "tick"}
     assert len(modes) == 2  # two friction modes in 2 s at 1.5 s per mode
+
+
+def test_gripper_hand_steps_the_gripper_and_closes():
+    from ihmkit.hw.fakes import FakeGripper
+
+    def pose_of(act):
+        return Pose2D(0.0, 0.1, act.separation * 10.0)
+
+    grip = FakeGripper(0.05, max_rate=0.01)
+    hand = SimulatedHand(
+        FakeServoBus([FakeMotor("wrist", 1)]),
+        gripper=grip,
+        plant=RigidObjectPlant(pose_of),
+    )
+    grip.command_separation(0.045)
+    hand.step(0.25)
+    assert grip.read_separation()[0] == pytest.approx(0.0475)
+    assert hand.true_pose.theta == pytest.approx(0.475)
+    hand.step(0.5)
+    assert grip.read_separation()[0] == pytest.approx(0.045)
+    hand.close()
+    hand.close()
+    with pytest.raises(DisconnectedError):
+        grip.read_separation()
+    with pytest.raises(DisconnectedError):
+        hand.hand_state()
