@@ -82,6 +82,13 @@ __all__ = [
 
 T = TypeVar("T")
 
+try:  # a vanished tty fails termios calls with termios.error, not OSError
+    import termios
+
+    _PORT_ERRORS: tuple[type[Exception], ...] = (OSError, termios.error)
+except ImportError:  # pragma: no cover - not POSIX
+    _PORT_ERRORS = (OSError,)
+
 SDK_LATENCY_MS = 16.0
 """The SDK's built-in latency allowance (``port_handler.LATENCY_TIMER``), ms."""
 
@@ -235,8 +242,10 @@ def make_port_handler(port: str, *, latency_ms: float = SDK_LATENCY_MS,
     return _port_handler_class()(port, latency_ms, exclusive)
 
 
-def _port_error(port: str, err: OSError) -> CommunicationError:
+def _port_error(port: str, err: Exception) -> CommunicationError:
     code = getattr(err, "errno", None)
+    if code is None and err.args and isinstance(err.args[0], int):
+        code = err.args[0]  # termios.error carries (errno, text)
     text = str(err)
     if code in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EBUSY) or "lock" in text.lower():
         return PortBusyError(f"{port} is busy: another process (or bus) owns it ({text})")
@@ -270,7 +279,7 @@ def open_port_handler(port: str, baudrate: int, *, latency_ms: float | None = No
     handler = make_port_handler(port, latency_ms=latency_ms, exclusive=exclusive)
     try:
         ok = handler.setBaudRate(int(baudrate))
-    except OSError as err:
+    except _PORT_ERRORS as err:
         raise _port_error(port, err) from err
     if not ok:
         raise ConfigurationError(f"baud rate {baudrate} is not supported by dynamixel_sdk")
@@ -309,12 +318,12 @@ def scan(port: str, baudrate: int, protocol: float = 2.0, *, ids: Sequence[int] 
                     handler.is_using = False
                 if result == _COMM_SUCCESS:
                     found[dxl_id] = int(model)
-    except OSError as err:
+    except _PORT_ERRORS as err:
         raise _port_error(port, err) from err
     finally:
         try:
             handler.closePort()
-        except OSError:
+        except _PORT_ERRORS:
             pass
     out = {}
     for dxl_id, number in sorted(found.items()):
@@ -671,7 +680,7 @@ class DynamixelBus:
             return out
         except IhmkitError:
             raise
-        except OSError as err:
+        except _PORT_ERRORS as err:
             self._disconnected = DisconnectedError(f"port {self.port_name} vanished ({err})",
                                                    ids=ids)
             raise DisconnectedError(
