@@ -476,6 +476,19 @@ def _key(key: Any) -> str:
     return key if isinstance(key, str) else str(key)
 
 
+def _ends_mid_line(path: Path) -> bool:
+    """True when ``path`` exists, is not empty and does not end with a newline."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            if f.tell() == 0:
+                return False
+            f.seek(-1, os.SEEK_END)
+            return f.read(1) != b"\n"
+    except FileNotFoundError:
+        return False
+
+
 class RunLog:
     """A JSON-lines run log: one record per line, flushed as it goes.
 
@@ -515,7 +528,11 @@ class RunLog:
         self.fsync = bool(fsync)
         self._seq = 0
         self._lock = threading.Lock()
+        cut_off = append and _ends_mid_line(self.path)
         self._file = open(self.path, "a" if append else "w", encoding="utf-8")  # noqa: SIM115
+        if cut_off:  # a crash cut the last record short: never glue the next one onto it
+            self._file.write("\n")
+            self._file.flush()
 
     @property
     def closed(self) -> bool:
@@ -585,8 +602,9 @@ def read_run_log(path: str | os.PathLike, *, strict: bool = False) -> list[dict[
     path : str or Path
         The log file.
     strict : bool
-        When False (default) a truncated last line - a record cut off by a crash - is
-        dropped; when True it raises like any other bad line.
+        When False (default) a record cut off by a crash is dropped: a truncated last
+        line, or a bad line directly followed by the ``start`` record of a run appended
+        after the crash. When True every bad line raises.
 
     Returns
     -------
@@ -596,14 +614,16 @@ def read_run_log(path: str | os.PathLike, *, strict: bool = False) -> list[dict[
     Raises
     ------
     ConfigurationError
-        When a line (other than a cut-off last one) is not a JSON object.
+        When any other line is not a JSON object (the file is corrupt).
     """
     path = Path(path)
     records: list[dict[str, Any]] = []
     bad: tuple[int, str, Exception] | None = None
+
+    def corrupt(where: tuple[int, str, Exception]) -> ConfigurationError:
+        return ConfigurationError(f"{path}:{where[0]}: not a JSON record: {where[2]}")
+
     for number, line in _iter_lines(path):
-        if bad is not None:  # a bad line followed by more lines is corruption, not a crash
-            raise ConfigurationError(f"{path}:{bad[0]}: not a JSON record: {bad[2]}") from bad[2]
         if not line.strip():
             continue
         try:
@@ -611,11 +631,15 @@ def read_run_log(path: str | os.PathLike, *, strict: bool = False) -> list[dict[
             if not isinstance(record, dict):
                 raise ValueError(f"expected an object, got {type(record).__name__}")
         except ValueError as err:
+            if bad is not None:
+                raise corrupt(bad) from bad[2]
             bad = (number, line, err)
             continue
+        if bad is not None:
+            if strict or record.get("event") != "start":
+                raise corrupt(bad) from bad[2]
+            bad = None  # the crashed run's last record; a new run starts here
         records.append(record)
-    if bad is not None:
-        complete = bad[1].endswith("\n")
-        if strict or complete:
-            raise ConfigurationError(f"{path}:{bad[0]}: not a JSON record: {bad[2]}") from bad[2]
+    if bad is not None and (strict or bad[1].endswith("\n")):
+        raise corrupt(bad) from bad[2]
     return records

@@ -263,7 +263,11 @@ class SimulatedHand:
         self.clock.advance(duration)
 
     def at(self, time: float, action: Callable[[], None]) -> None:
-        """Call ``action()`` once when simulated time reaches ``time`` (fault scripts)."""
+        """Call ``action()`` once when simulated time reaches ``time`` (fault scripts).
+
+        An action that raises does not stop the integration; its error is raised from
+        the clock advance that ran it, once the world has caught up with the clock.
+        """
         time = check_scalar("time", time)
         heapq.heappush(self._events, _Event(time, next(self._order), action))
 
@@ -271,6 +275,7 @@ class SimulatedHand:
         n = max(1, math.ceil((t1 - t0) / self.max_substep - 1e-9))
         h = (t1 - t0) / n
         t = t0
+        failed: BaseException | None = None
         for _ in range(n):
             t += h
             self.bus.step(h)
@@ -280,7 +285,12 @@ class SimulatedHand:
                 self._step_plant(h, t)
             self._frame(t)
             while self._events and self._events[0].time <= t:
-                heapq.heappop(self._events).action()
+                try:
+                    heapq.heappop(self._events).action()
+                except Exception as err:  # finish the step so the world matches the clock
+                    failed = failed or err
+        if failed is not None:
+            raise failed
 
     def _frame(self, t: float) -> None:
         if self.pose_source is None or self.plant is None:

@@ -303,3 +303,17 @@ def test_run_log_reserved_fields_and_threads(tmp_path):
     records = read_run_log(path, strict=True)
     assert [r["seq"] for r in records] == list(range(len(records)))
     assert len(records) == 2 + 4 * 200
+
+
+def test_run_log_append_after_a_crash_starts_a_fresh_line(tmp_path):
+    path = tmp_path / "again.jsonl"
+    path.write_text('{"seq":0,"event":"tick"}\n{"seq":1,"ev')
+    with RunLog(path, append=True) as log:
+        log.event("tick", i=1)
+    events = [r["event"] for r in read_run_log(path)]
+    assert events == ["tick", "start", "tick", "end"]  # the cut-off record is dropped
+    with pytest.raises(ConfigurationError, match=":2:"):
+        read_run_log(path, strict=True)
+    lines = path.read_text().splitlines()
+    assert lines[1] == '{"seq":1,"ev'
+    assert [json.loads(x)["event"] for x in lines[2:]] == ["start", "tick", "end"]

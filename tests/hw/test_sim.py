@@ -225,3 +225,16 @@ def test_gripper_hand_steps_the_gripper_and_closes():
         grip.read_separation()
     with pytest.raises(DisconnectedError):
         hand.hand_state()
+
+
+def test_failing_scheduled_action_still_finishes_the_step():
+    hand = SimulatedHand.vf_hand()
+
+    def boom():
+        raise RuntimeError("scripted")
+
+    hand.at(0.1, boom)
+    with pytest.raises(RuntimeError, match="scripted"):
+        hand.step(0.5)
+    assert hand.clock() == pytest.approx(0.5)
+    assert hand.pose_source.latest().stamp > 0.45  # the camera kept running to 0.5 s
