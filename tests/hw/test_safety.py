@@ -317,3 +317,28 @@ def test_run_log_append_after_a_crash_starts_a_fresh_line(tmp_path):
     lines = path.read_text().splitlines()
     assert lines[1] == '{"seq":1,"ev'
     assert [json.loads(x)["event"] for x in lines[2:]] == ["start", "tick", "end"]
+
+
+def test_run_log_survives_sigkill_mid_run(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+
+    path = tmp_path / "killed.jsonl"
+    script = textwrap.dedent(
+        f"""
+        import os, signal
+        import numpy as np
+        from ihmkit.hw.safety import RunLog
+        log = RunLog({str(path)!r}).__enter__()
+        for i in range(50):
+            log.event("tick", i=i, q=np.array([0.1 * i, -0.1 * i]))
+        os.kill(os.getpid(), signal.SIGKILL)
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    records = read_run_log(path, strict=True)
+    assert [r["event"] for r in records] == ["start"] + ["tick"] * 50
+    assert records[-1]["q"] == pytest.approx([4.9, -4.9])
