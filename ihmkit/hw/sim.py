@@ -236,6 +236,10 @@ class SimulatedHand:
         if pose_source is not None and plant is None:
             raise ConfigurationError("a pose source needs a plant to observe")
         self.clock = clock if clock is not None else SimClock()
+        if pose_source is not None and pose_source.clock is not self.clock:
+            raise ConfigurationError("build the pose source with the hand's SimClock")
+        if friction_board is not None and friction_board.sleep != self.clock.sleep:
+            raise ConfigurationError("build the friction board with sleep=clock.sleep")
         self.bus = bus
         self.plant = plant
         self.friction_board = friction_board

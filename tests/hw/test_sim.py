@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ihmkit.errors import ConfigurationError, DisconnectedError, StaleFeedbackError
-from ihmkit.hw.fakes import FakeMotor, FakePoseSource, FakeServoBus
+from ihmkit.hw.fakes import FakeFrictionBoard, FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.hw.interfaces import FrictionBoard, PoseSource, ServoBus
 from ihmkit.hw.sim import ActuatorState, Plant, RigidObjectPlant, SimClock, SimulatedHand
 from ihmkit.state import Finger, Friction, FrictionMode, HandState, Pose2D
@@ -144,6 +144,16 @@ def test_assembly_is_checked():
         SimulatedHand(FakeServoBus([FakeMotor("a", 1)], clock=clock), clock=clock)
     with pytest.raises(ConfigurationError, match="plant"):
         SimulatedHand(FakeServoBus([FakeMotor("a", 1)]), pose_source=FakePoseSource(clock))
+    with pytest.raises(ConfigurationError, match="SimClock"):
+        SimulatedHand(
+            FakeServoBus([FakeMotor("a", 1)]),
+            plant=RigidObjectPlant(lambda act: Pose2D(0.0, 0.0, 0.0)),
+            pose_source=FakePoseSource(clock),
+        )
+    with pytest.raises(ConfigurationError, match="sleep"):
+        SimulatedHand(
+            FakeServoBus([FakeMotor("a", 1)]), friction_board=FakeFrictionBoard(time.sleep)
+        )
     with pytest.raises(ConfigurationError, match="no plant"):
         _ = SimulatedHand(FakeServoBus([FakeMotor("a", 1)])).true_pose
 
