@@ -7,7 +7,7 @@
 
 from ihmkit.search._anytime import AnytimeResult, Improvement, anytime_search
 from ihmkit.search._core import Problem, SearchResult, best_first_search, search
-from ihmkit.search._vf_domain import ACTIONS, Plan, ViaPoint, VFLattice, VFPlanner
+from ihmkit.search._vf_domain import ACTIONS, Plan, VFLattice, VFPlanner, ViaPoint
 
 __all__ = [
     "ACTIONS",

@@ -90,7 +90,7 @@ class VFLattice:
             )
         self.m = m
         self.k = k = grasp.n_faces
-        self.d = lo + res * np.arange(m)
+        self.d = np.round(lo + res * np.arange(m), 12)  # 0.107, not 0.10700000000000001
         dl, dr = np.meshgrid(self.d, self.d, indexing="ij")
         faces = np.arange(k)[:, None, None]
         self.flat_left = grasp.solve(dl[None], dr[None], faces, Finger.LEFT).feasible

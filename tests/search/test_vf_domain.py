@@ -1,0 +1,243 @@
+import math
+
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from ihmkit.errors import InfeasibleStateError, NoPathError
+from ihmkit.kinematics import Polygon, VFGrasp, VFHand, rotate, rotation_feasible
+from ihmkit.search import ACTIONS, VFPlanner
+from ihmkit.state import FingerSpaceState, FrictionMode
+
+RES = 0.0025
+FLAT = {"slide_left": "right", "slide_right": "left"}
+
+
+@pytest.fixture(scope="module")
+def square():
+    return VFGrasp(VFHand(), Polygon.square(0.02))
+
+
+@pytest.fixture(scope="module")
+def planner(square):
+    return VFPlanner(square, resolution=RES)
+
+
+@pytest.fixture(scope="module")
+def reference(square):
+    """Independent shortest paths: the lattice graph built from the kinematics alone."""
+    lo, hi = square.hand.contact_range
+    d = np.round(np.arange(lo, hi + 1e-9, RES), 12)
+    m, k = len(d), square.n_faces
+    idx = lambda f, i, j: (f * m + i) * m + j  # noqa: E731
+    rows, cols, vals = [], [], []
+    for f in range(k):
+        for i in range(m):
+            for j in range(m):
+                s = FingerSpaceState(d[i], d[j], f)
+                for di, dj, side in (
+                    (1, 0, "right"),
+                    (-1, 0, "right"),
+                    (0, 1, "left"),
+                    (0, -1, "left"),
+                ):
+                    if 0 <= i + di < m and 0 <= j + dj < m:
+                        t = FingerSpaceState(d[i + di], d[j + dj], f)
+                        if square.is_feasible(s, side) and square.is_feasible(t, side):
+                            rows.append(idx(f, i, j))
+                            cols.append(idx(f, i + di, j + dj))
+                            vals.append(RES)
+                for turn in ("cw", "ccw"):
+                    if rotation_feasible(square, s, turn):
+                        t = rotate(square, s, turn)
+                        ti, tj = round((t.d_left - lo) / RES), round((t.d_right - lo) / RES)
+                        rows.append(idx(f, i, j))
+                        cols.append(idx(t.face, ti, tj))
+                        vals.append(abs(t.d_left - s.d_left) + abs(t.d_right - s.d_right))
+    graph = csr_matrix((vals, (rows, cols)), shape=(k * m * m,) * 2)
+    return d, m, graph
+
+
+def _random_queries(planner, rng, n):
+    lat = planner.lattice
+    nodes = np.flatnonzero(lat.feasible.ravel())
+    out = []
+    while len(out) < n:
+        a, b = (int(x) for x in rng.choice(nodes, 2, replace=False))
+        out.append((lat.state(a), lat.state(b), a, b))
+    return out
+
+
+def _check_valid(planner, plan, start, goal):
+    g = planner.grasp
+    assert plan.states[0] == start and plan.states[-1] == goal
+    assert len(plan.states) == len(plan.actions) + 1
+    for a, s, t in zip(plan.actions, plan.states, plan.states[1:], strict=False):
+        assert a in ACTIONS
+        if a.startswith("slide"):
+            finger, direction = a.rsplit("_", 1)
+            step = RES if direction == "up" else -RES
+            dl, dr = (step, 0.0) if finger == "slide_left" else (0.0, step)
+            assert t.face == s.face
+            assert t.d_left == pytest.approx(s.d_left + dl, abs=1e-12)
+            assert t.d_right == pytest.approx(s.d_right + dr, abs=1e-12)
+            assert g.is_feasible(s, FLAT[finger]) and g.is_feasible(t, FLAT[finger])
+        else:
+            want = rotate(g, s, a.split("_")[1])
+            assert t.face == want.face
+            np.testing.assert_allclose(
+                [t.d_left, t.d_right], [want.d_left, want.d_right], atol=1e-12
+            )
+    assert sum(v.steps for v in plan.via_points) == len(plan.actions)
+    if plan.actions:
+        assert plan.via_points[-1].state == goal
+
+
+def test_plain_astar_is_optimal_against_scipy_dijkstra(planner, reference, rng):
+    d, m, graph = reference
+    queries = _random_queries(planner, rng, 40)
+    found = 0
+    for start, goal, a, b in queries:
+        best = dijkstra(graph, indices=a)[b]
+        if not np.isfinite(best):
+            with pytest.raises(NoPathError):
+                planner.plan(start, goal, epsilon=1.0, beta=1.0)
+            continue
+        plan = planner.plan(start, goal, epsilon=1.0, beta=1.0)
+        _check_valid(planner, plan, start, goal)
+        assert plan.cost == pytest.approx(best, abs=1e-9)
+        found += 1
+    assert found >= 30
+
+
+@pytest.mark.parametrize("epsilon", [1.5, 2.0, 3.0, 5.0])
+def test_weighted_plans_are_within_epsilon_of_optimal(planner, reference, rng, epsilon):
+    _, _, graph = reference
+    for start, goal, a, b in _random_queries(planner, rng, 30):
+        best = dijkstra(graph, indices=a)[b]
+        if not np.isfinite(best):
+            continue
+        plan = planner.plan(start, goal, epsilon=epsilon, beta=1.0)
+        _check_valid(planner, plan, start, goal)
+        assert plan.cost <= epsilon * best + 1e-9
+
+
+@pytest.mark.parametrize("beta", [0.1, 0.5])
+def test_discounted_plans_are_valid(planner, rng, beta):
+    for start, goal, _, _ in _random_queries(planner, rng, 20):
+        try:
+            plan = planner.plan(start, goal, epsilon=2.0, beta=beta)
+        except NoPathError:
+            continue
+        _check_valid(planner, plan, start, goal)
+
+
+def test_figure_3_effects(square):
+    """On 40 fixed random queries: beta < 1 switches friction no more often (on
+    average), and epsilon > 1 expands fewer nodes (the VF paper's Fig. 3)."""
+    planner = VFPlanner(square)
+    lat = planner.lattice
+    nodes = np.flatnonzero(lat.feasible.ravel())
+    fixed = np.random.default_rng(3)
+    queries = [tuple(int(x) for x in fixed.choice(nodes, 2, replace=False)) for _ in range(40)]
+    runs = {}
+    for a, b in queries:
+        start, goal = lat.state(a), lat.state(b)
+        for eps, beta in [(1.0, 1.0), (1.0, 0.1), (2.0, 1.0), (2.0, 0.1)]:
+            plan = planner.plan(start, goal, epsilon=eps, beta=beta)
+            runs.setdefault((eps, beta), []).append((plan.switches, plan.expansions))
+    switches = {key: np.mean([r[0] for r in v]) for key, v in runs.items()}
+    expansions = {key: np.mean([r[1] for r in v]) for key, v in runs.items()}
+    for eps in (1.0, 2.0):
+        assert switches[eps, 0.1] <= switches[eps, 1.0]
+    for beta in (1.0, 0.1):
+        assert expansions[2.0, beta] < expansions[1.0, beta]
+
+
+def test_lab_query(square):
+    planner = VFPlanner(square)
+    start = FingerSpaceState(0.075, 0.075, square.face_for_orientation(math.radians(-90)))
+    goal = FingerSpaceState(0.107, 0.115, square.face_for_orientation(math.radians(90)))
+    plan = planner.plan(start, goal, epsilon=2.0, beta=0.1)
+    assert plan.states[0] == start and plan.states[-1] == goal
+    assert plan.actions.count("rotate_cw") + plan.actions.count("rotate_ccw") == 2
+    modes = [v.mode for v in plan.via_points]
+    assert plan.switches == sum(a != b for a, b in zip(modes, modes[1:], strict=False))
+    assert all(
+        m in (FrictionMode.SLIDE_ON_LEFT, FrictionMode.SLIDE_ON_RIGHT, FrictionMode.ROTATE)
+        for m in modes
+    )
+    d = plan.to_dict()
+    assert d["found"] and d["states"][0] == [0.075, 0.075, -90.0]
+    assert d["states"][-1] == [0.107, 0.115, 90.0]
+    assert d["expansions"] == plan.expansions and d["switches"] == plan.switches
+
+
+def test_goal_as_a_pose(planner, square):
+    goal = FingerSpaceState(0.1, 0.09, 2)
+    pose = square.pose(goal, "left")
+    start = FingerSpaceState(0.08, 0.1, 3)
+    by_pose = planner.plan(start, pose, epsilon=2.0, beta=0.1)
+    by_state = planner.plan(start, goal, epsilon=2.0, beta=0.1)
+    assert by_pose.states == by_state.states
+
+
+def test_unreachable_goal_is_a_clear_error_in_bounded_time():
+    # A contact range shorter than two sides: no rotation is ever feasible.
+    grasp = VFGrasp(VFHand(contact_range=(0.075, 0.09)), Polygon.square(0.02))
+    planner = VFPlanner(grasp)
+    with pytest.raises(NoPathError, match="unreachable") as info:
+        planner.plan(FingerSpaceState(0.08, 0.08, 0), FingerSpaceState(0.08, 0.08, 1))
+    assert info.value.reason == "exhausted"
+    assert 0 < info.value.expansions <= planner.lattice.feasible[0].sum()
+
+
+def test_infeasible_and_outside_goals(planner):
+    start = FingerSpaceState(0.08, 0.1, 3)
+    with pytest.raises(InfeasibleStateError, match="outside the workspace"):
+        planner.plan(start, FingerSpaceState(0.2, 0.1, 3))
+    with pytest.raises(InfeasibleStateError, match="goal .* is infeasible: .*theta_left"):
+        planner.plan(start, FingerSpaceState(0.07, 0.12, 3))
+    with pytest.raises(InfeasibleStateError, match="start .* is infeasible"):
+        planner.plan(FingerSpaceState(0.07, 0.12, 3), start)
+    with pytest.raises(InfeasibleStateError, match="not on the 2.5 mm lattice"):
+        planner.plan(start, FingerSpaceState(0.081, 0.1, 3))
+
+
+def test_search_limits_are_honoured(square):
+    planner = VFPlanner(square)
+    start, goal = FingerSpaceState(0.075, 0.075, 3), FingerSpaceState(0.107, 0.115, 1)
+    with pytest.raises(NoPathError, match="max_expansions=10") as info:
+        planner.plan(start, goal, epsilon=1.0, beta=1.0, max_expansions=10)
+    assert info.value.expansions == 10 and info.value.reason == "max_expansions"
+    with pytest.raises(NoPathError, match="time_budget") as info:
+        planner.plan(start, goal, epsilon=1.0, beta=1.0, time_budget=1e-9)
+    assert info.value.reason == "time_budget" and info.value.expansions == 256
+
+
+def test_anytime_plans_improve_and_end_optimal(planner, reference, rng):
+    _, _, graph = reference
+    for start, goal, a, b in _random_queries(planner, rng, 10):
+        best = dijkstra(graph, indices=a)[b]
+        if not np.isfinite(best):
+            continue
+        plans = planner.plan_anytime(start, goal, time_budget=10.0)
+        costs = [p.cost for p, _ in plans]
+        assert costs == sorted(costs, reverse=True)
+        for plan, bound in plans:
+            _check_valid(planner, plan, start, goal)
+            assert plan.cost <= bound * best + 1e-9
+        assert plans[-1][1] == 1.0 and costs[-1] == pytest.approx(best, abs=1e-9)
+
+
+def test_hexagon_and_rectangle_plans(rng):
+    for shape in (Polygon.hexagon(0.0125), Polygon.rectangle(0.02, 0.03)):
+        grasp = VFGrasp(VFHand(), shape)
+        planner = VFPlanner(grasp, resolution=RES)
+        for start, goal, _, _ in _random_queries(planner, rng, 10):
+            try:
+                plan = planner.plan(start, goal, epsilon=2.0, beta=0.1)
+            except NoPathError:
+                continue
+            _check_valid(planner, plan, start, goal)
