@@ -439,6 +439,7 @@ class FakeServoBus(_Clocked):
         (name,) = self._select([name])
         if isinstance(code, bool) or not isinstance(code, int) or not 0 < code < 256:
             raise ConfigurationError(f"code must be an int in [1, 255], got {code!r}")
+        self._sync()
         servo = self._servos[name]
         servo.error_code = code
         servo.torque = False
@@ -451,6 +452,7 @@ class FakeServoBus(_Clocked):
         """
         (name,) = self._select([name])
         self.faults.check("reboot", "write", (name,))
+        self._sync()
         servo = self._servos[name]
         servo.error_code = 0
         servo.torque = False
@@ -469,6 +471,7 @@ class FakeServoBus(_Clocked):
 
     def set_present_positions(self, positions: Mapping[str, float]) -> None:
         """Move servos from outside (a plant's contact, a hand pushing a finger), rad."""
+        self._sync()
         for n in self._select(list(positions)):
             self._servos[n].position = check_scalar(f"positions[{n!r}]", positions[n])
 

@@ -373,3 +373,13 @@ def test_bus_watchdog_leaves_position_modes_alone():
     assert not bus.true_state("a")["watchdog_tripped"]
     assert bus.read_positions()["a"] == pytest.approx(0.5)
     assert bus.error_counts == {}
+
+
+def test_gripper_with_lazy_clock():
+    clock = ManualClock()
+    grip = FakeGripper(0.02, max_rate=0.01, clock=clock)
+    grip.command_separation(0.03)
+    clock.sleep(0.5)
+    assert grip.read_separation() == pytest.approx((0.025, 0.01))
+    clock.sleep(2.0)
+    assert grip.read_separation()[0] == pytest.approx(0.03)
