@@ -1013,6 +1013,9 @@ class DynamixelBus:
     def write_goal_currents(self, goals: Mapping[str, float]) -> None:
         """Command currents, A (X series); each is checked against ``current_limit`` first.
 
+        In current mode the sign follows the joint direction; in current-based position
+        mode the goal current is the torque bound and only its magnitude is sent.
+
         Raises
         ------
         SafetyLimitError
@@ -1029,7 +1032,10 @@ class DynamixelBus:
                 raise SafetyLimitError(
                     f"goal current {amps:.4f} A for motor {m.name!r} (id {m.id}) exceeds its "
                     f"limit {m.current_limit:.4f} A; nothing sent")
-            units[m] = amps_to_current(m.direction * amps, m.spec)
+            if self._modes.get(m.name) is OperatingMode.CURRENT:
+                units[m] = amps_to_current(m.direction * amps, m.spec)
+            else:  # a current bound in current-based position control: a magnitude
+                units[m] = amps_to_current(abs(amps), m.spec)
         self._write_many("goal_current", units)
 
     def write_goal_velocities(self, goals: Mapping[str, float]) -> None:
