@@ -154,6 +154,10 @@ def open_serial_port(
     return port
 
 
+class _BoardReset(PacketError):
+    """The board printed READY during a transaction (counted apart from wire faults)."""
+
+
 class SerialBoard:
     """The friction-switch / parallel-gripper board, over a serial port.
 
@@ -494,7 +498,9 @@ class SerialBoard:
                 try:
                     frame = self._await_reply(seq, sent, self._clock() + wait, what)
                 except (ChecksumError, PacketError, CommTimeoutError) as err:
-                    self._counts[type(err).__name__] += 1
+                    # A READY mid-transaction: the request may be lost; resend it.
+                    key = "BoardReset" if isinstance(err, _BoardReset) else type(err).__name__
+                    self._counts[key] += 1
                     last = err
                     continue
                 if frame.is_error:
@@ -506,7 +512,8 @@ class SerialBoard:
                     raise self._board_error(frame, what)
                 return frame
             assert last is not None
-            raise type(last)(
+            kind = PacketError if isinstance(last, _BoardReset) else type(last)
+            raise kind(
                 f"{what}: no valid reply after {self.tries} tries; last: {last}", tries=self.tries
             ) from last
 
@@ -527,6 +534,8 @@ class SerialBoard:
                 return frame
             if frame.seq == UNSOLICITED_SEQ:
                 self._note_unsolicited(frame)
+                if frame.is_ready:
+                    raise _BoardReset(f"board reset (READY) while awaiting {what}")
                 raise PacketError(f"board sent {frame.word} instead of a reply to {what}")
             if frame.seq in sent or frame.seq in self._recent:
                 continue  # a late reply to an earlier try: skip it

@@ -139,7 +139,8 @@ class BoardEmulator:
         """Every complete line received, in order (for tests)."""
         self.resets = 0
         self._rx = bytearray()
-        self._pending: list[tuple[float, bytes]] = []  # (due time, line) replies held back
+        # Per finger: (due time, reply) of a surface change not yet confirmed.
+        self._pending: dict[Finger, tuple[float, bytes]] = {}
         self._boot_until: float | None = None
         self._power_up(self._clock())
 
@@ -156,11 +157,15 @@ class BoardEmulator:
 
     # ----------------------------------------------------------------- state
     def _power_up(self, now: float) -> None:
+        # Like setup() in the sketch: both surfaces driven HIGH, which takes a
+        # switch_time, and the gripper model restarted at its initial separation.
         self._surface = {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.HIGH}
-        self._moving_until = {Finger.LEFT: now, Finger.RIGHT: now}
+        done = now + self.switch_time
+        self._moving_until = {Finger.LEFT: done, Finger.RIGHT: done}
         self._gripper = _Gripper(self._initial_separation, self._gripper_speed, now)
         self._pending.clear()
         self._rx.clear()
+        self._rx_overflow = False
 
     @property
     def friction(self) -> dict[Finger, Friction]:
@@ -198,7 +203,7 @@ class BoardEmulator:
         boot = self.boot_time if boot_time is None else check_scalar("boot_time", boot_time)
         with self._lock:
             now = self._clock()
-            self._power_up(now)
+            self._power_up(now + boot)
             self._boot_until = now + boot
             self.resets += 1
         self._wake()
@@ -268,7 +273,7 @@ class BoardEmulator:
         self.vanished.set()
 
     def _next_wait(self, now: float) -> float:
-        due = [t for t, _ in self._pending]
+        due = [t for t, _ in self._pending.values()]
         if self._boot_until is not None:
             due.append(self._boot_until)
         if not due:
@@ -279,10 +284,11 @@ class BoardEmulator:
         if self._boot_until is not None and now >= self._boot_until:
             self._boot_until = None
             self._write(encode_ready(self.identity))
-        due = [line for t, line in self._pending if t <= now]
-        self._pending = [(t, line) for t, line in self._pending if t > now]
-        for line in due:
-            self._send_reply(line)
+        for finger in (Finger.LEFT, Finger.RIGHT):
+            held = self._pending.get(finger)
+            if held is not None and held[0] <= now:
+                del self._pending[finger]
+                self._send_reply(held[1])
 
     def _write(self, line: bytes) -> None:
         try:
@@ -314,19 +320,20 @@ class BoardEmulator:
         while True:
             nl = self._rx.find(b"\n")
             if nl < 0:
-                if len(self._rx) > MAX_LINE:
-                    self._rx.clear()
-                    self._send_reply(encode_error(UNSOLICITED_SEQ, ErrorCode.OVERFLOW))
+                if len(self._rx) > MAX_LINE - 1:  # the sketch's buffer is full:
+                    self._rx.clear()  # drop the rest of this line
+                    self._rx_overflow = True
                 return
             line = bytes(self._rx[: nl + 1])
             del self._rx[: nl + 1]
             self.requests.append(line)
+            if self._rx_overflow or len(line) > MAX_LINE:
+                self._rx_overflow = False
+                self._send_reply(encode_error(UNSOLICITED_SEQ, ErrorCode.OVERFLOW))
+                continue
             self._handle_line(line, now)
 
     def _handle_line(self, line: bytes, now: float) -> None:
-        if len(line) > MAX_LINE:
-            self._send_reply(encode_error(UNSOLICITED_SEQ, ErrorCode.OVERFLOW))
-            return
         try:
             frame = decode_frame(line)
         except ChecksumError:
@@ -334,6 +341,9 @@ class BoardEmulator:
             return
         except PacketError:
             self._send_reply(encode_error(_leading_seq(line), ErrorCode.ARGS))
+            return
+        if frame.seq == UNSOLICITED_SEQ:  # seq 0 is the board's, never a request's
+            self._send_reply(encode_error(UNSOLICITED_SEQ, ErrorCode.ARGS))
             return
         handler = _HANDLERS.get(frame.word)
         if handler is None:
@@ -364,9 +374,11 @@ class BoardEmulator:
         reply = encode_ok(frame.seq, "F", finger_token(finger), friction_token(surface))
         due = self._moving_until[finger]
         if due <= now:
+            self._pending.pop(finger, None)
             self._send_reply(reply)
         else:
-            self._pending.append((due, reply))
+            # A resend replaces the older request's held-back confirmation, as in the sketch.
+            self._pending[finger] = (due, reply)
 
     def _cmd_friction_query(self, frame: Frame, now: float) -> None:
         def tokens():
