@@ -83,10 +83,21 @@ def test_friction_set_and_confirm(board, emu):
     board.set_friction(Finger.RIGHT, Friction.LOW)
     board.set_friction(Finger.LEFT, Friction.HIGH)
     assert board.read_friction() == {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.LOW}
-    # Re-sending the current surface is confirmed without waiting for a move.
-    start = time.monotonic()
-    board.set_friction(Finger.LEFT, Friction.HIGH)
-    assert time.monotonic() - start < SWITCH
+
+
+def test_confirmation_waits_for_the_servo():
+    clock = ManualClock()  # the emulated servos move only when this clock advances
+    with BoardEmulator(switch_time=0.5, clock=clock) as emu:
+        clock.now = 10.0  # power-up move done
+        with SerialBoard.open(
+            emu.port, reply_timeout=0.05, switch_timeout=0.05, tries=2, port_lister=list
+        ) as b:
+            b.set_friction(Finger.LEFT, Friction.HIGH)  # already there: confirmed at once
+            with pytest.raises(CommTimeoutError):
+                b.set_friction(Finger.LEFT, Friction.LOW)  # servo frozen: never confirmed
+            clock.now = 10.6
+            b.set_friction(Finger.LEFT, Friction.LOW)  # arrived: confirmed at once
+            assert b.read_friction()[Finger.LEFT] is Friction.LOW
 
 
 def test_slow_servo_resends_are_confirmed(emu):
@@ -494,13 +505,13 @@ def test_driver_runs_the_sketch(firmware):
         b.set_friction(Finger.RIGHT, Friction.LOW)
         assert time.monotonic() - start >= 0.045
         assert b.read_friction() == {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.LOW}
-        b.command_separation(0.04)
+        b.command_separation(0.03)  # 1 s of travel at the sketch's 20 mm/s
         sep, rate = b.read_separation()
-        assert 0.04 <= sep <= 0.05 and rate == pytest.approx(-0.02)
-        deadline = time.monotonic() + 5.0
-        while b.read_separation() != pytest.approx((0.04, 0.0)) and time.monotonic() < deadline:
+        assert 0.03 <= sep <= 0.05 and rate == pytest.approx(-0.02)
+        deadline = time.monotonic() + 10.0
+        while b.read_separation() != pytest.approx((0.03, 0.0)) and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert b.read_separation() == pytest.approx((0.04, 0.0))
+        assert b.read_separation() == pytest.approx((0.03, 0.0))
         with pytest.raises(SafetyLimitError):
             b.command_separation(0.1)
         assert not {"ChecksumError", "CommTimeoutError"} & set(b.error_counts)
