@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 __all__ = ["main", "build_parser"]
 
 # Each subcommand module registers itself with ``register(subparsers)``.
-_REGISTRARS: list[str] = []
+_REGISTRARS: list[str] = ["ihmkit._cli_plan", "ihmkit.hw._cli"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -7,12 +7,14 @@
 
 from ihmkit.search._anytime import AnytimeResult, Improvement, anytime_search
 from ihmkit.search._core import Problem, SearchResult, best_first_search, search
+from ihmkit.search._indexed import IndexedSearch
 from ihmkit.search._vf_domain import ACTIONS, Plan, VFLattice, VFPlanner, ViaPoint
 
 __all__ = [
     "ACTIONS",
     "AnytimeResult",
     "Improvement",
+    "IndexedSearch",
     "Plan",
     "Problem",
     "SearchResult",

@@ -148,20 +148,23 @@ def best_first_search(
     cap, budget = _limits(max_expansions, time_budget)
     t0 = clock()
     deadline = t0 + budget
+    eps_same = eps * b
     h0 = float(heuristic(start))
-    g = {start: 0.0}
-    came = {start: (None, None)}  # node -> (parent, action)
+    best = {start: (0.0, None, None)}  # node -> (g, parent, action that reached it)
+    get = best.get
     closed = set()
-    heap = [(eps * h0, h0, 0, start)]
+    close = closed.add
+    # (f, h, counter, node, g, action): the counter keeps nodes from being compared.
+    heap = [(eps * h0, h0, 0, start, 0.0, None)]
     push, pop = heapq.heappush, heapq.heappop
     counter = 1
     expansions = 0
     reason = "exhausted"
     goal = None
     while heap:
-        _, _, _, node = pop(heap)
-        if node in closed:
-            continue
+        _, _, _, node, g_node, p_action = pop(heap)
+        if node in closed or g_node > best[node][0]:
+            continue  # expanded already, or a stale entry
         if is_goal(node):
             goal, reason = node, "goal"
             break
@@ -171,37 +174,41 @@ def best_first_search(
         if not expansions & 255 and expansions and clock() > deadline:
             reason = "time_budget"
             break
-        closed.add(node)
+        close(node)
         expansions += 1
-        g_node = g[node]
-        p_action = came[node][1]
         for child, action, cost in successors(node):
             if child in closed:
                 continue
             ng = g_node + cost
-            if ng < g.get(child, math.inf):
+            old = get(child)
+            if old is None or ng < old[0]:
                 h = heuristic(child)
                 if ng + h >= prune_cost:
                     continue
-                g[child] = ng
-                came[child] = (node, action)
-                w = eps * b if action == p_action else eps
-                push(heap, (ng + w * h, h, counter, child))
+                best[child] = (ng, node, action)
+                push(
+                    heap,
+                    (
+                        ng + (eps_same if action == p_action else eps) * h,
+                        h,
+                        counter,
+                        child,
+                        ng,
+                        action,
+                    ),
+                )
                 counter += 1
     elapsed = clock() - t0
     if goal is None:
         return SearchResult(False, reason, (), (), math.inf, expansions, counter, elapsed)
     path, actions = [goal], []
-    node = goal
-    while True:
-        parent, action = came[node]
-        if parent is None:
-            break
+    cost, parent, action = best[goal]
+    while parent is not None:
         actions.append(action)
         path.append(parent)
-        node = parent
+        _, parent, action = best[parent]
     path.reverse()
     actions.reverse()
     return SearchResult(
-        True, reason, tuple(path), tuple(actions), g[goal], expansions, counter, elapsed
+        True, reason, tuple(path), tuple(actions), cost, expansions, counter, elapsed
     )

@@ -29,6 +29,7 @@ admissible and consistent, so ``epsilon = beta = 1`` plans are optimal.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
 
@@ -38,7 +39,8 @@ from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError, InfeasibleStateError, NoPathError
 from ihmkit.kinematics import VFGrasp
 from ihmkit.search._anytime import anytime_search
-from ihmkit.search._core import best_first_search, check_weights
+from ihmkit.search._core import check_weights
+from ihmkit.search._indexed import IndexedSearch
 from ihmkit.state import Finger, FingerSpaceState, FrictionMode, Pose2D
 
 __all__ = ["ACTIONS", "ViaPoint", "Plan", "VFLattice", "VFPlanner"]
@@ -107,6 +109,8 @@ class VFLattice:
         )
         self.cw_ok = self._rotation_table()
         self.successors = self._successor_lists()
+        self.searcher = IndexedSearch(self.successors)
+        self._lock = threading.Lock()  # the searcher's buffers serve one query at a time
         travel = (self.cw_di + self.cw_dj) * res
         self.min_turn_travel = (
             float(travel[f.cw_consistent].min()) if f.cw_consistent.any() else 0.0
@@ -352,16 +356,16 @@ class VFPlanner:
         eps, b = check_weights(epsilon, beta)
         s, g = self.node(start, "start"), self.node(goal, "goal")
         h = self.lattice.heuristic_table(g)
-        res = best_first_search(
-            s,
-            self.lattice.successors.__getitem__,
-            g.__eq__,
-            h.__getitem__,
-            epsilon=eps,
-            beta=b,
-            max_expansions=max_expansions,
-            time_budget=time_budget,
-        )
+        with self.lattice._lock:
+            res = self.lattice.searcher.run(
+                s,
+                g,
+                h,
+                epsilon=eps,
+                beta=b,
+                max_expansions=max_expansions,
+                time_budget=time_budget,
+            )
         if not res.found:
             what = {
                 "exhausted": "the goal is unreachable from the start",

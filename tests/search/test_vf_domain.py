@@ -241,3 +241,32 @@ def test_hexagon_and_rectangle_plans(rng):
             except NoPathError:
                 continue
             _check_valid(planner, plan, start, goal)
+
+
+@pytest.mark.parametrize("eps, beta", [(1.0, 1.0), (2.0, 1.0), (2.0, 0.1), (1.0, 0.5)])
+def test_indexed_search_matches_the_generic_core(planner, rng, eps, beta):
+    from ihmkit.search import IndexedSearch, best_first_search
+
+    lat = planner.lattice
+    fresh = IndexedSearch(lat.successors)
+    for _, _, a, b in _random_queries(planner, rng, 15):
+        h = lat.heuristic_table(b)
+        generic = best_first_search(
+            a, lat.successors.__getitem__, b.__eq__, h.__getitem__, epsilon=eps, beta=beta
+        )
+        for searcher in (lat.searcher, fresh):  # reused buffers and new ones
+            fast = searcher.run(a, b, h, epsilon=eps, beta=beta)
+            assert fast.found == generic.found
+            assert fast.path == generic.path and fast.actions == generic.actions
+            assert fast.expansions == generic.expansions and fast.cost == generic.cost
+
+
+def test_indexed_search_validates(planner):
+    from ihmkit.errors import ConfigurationError
+
+    lat = planner.lattice
+    h = lat.heuristic_table(0)
+    with pytest.raises(ConfigurationError, match="goal node"):
+        lat.searcher.run(0, 10**9, h)
+    with pytest.raises(ConfigurationError, match="heuristic has 3 entries"):
+        lat.searcher.run(0, 1, [0.0, 0.0, 0.0])

@@ -1,0 +1,168 @@
+"""Planner throughput and milliseconds per query (pytest-benchmark).
+
+Run: ``pytest benchmarks/test_bench_planner.py --benchmark-only``. Each benchmark
+also checks that its plan is valid. ``baseline_plan`` below is a straightforward
+heapq + dict-of-tuples weighted A* over the same domain (same feasibility, costs,
+heuristic and tie-breaking on h), for the ratio.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+
+import pytest
+
+from ihmkit.kinematics import Polygon, VFGrasp, VFHand, rotate
+from ihmkit.search import VFPlanner, best_first_search
+from ihmkit.state import FingerSpaceState as S
+
+QUERIES = {
+    "lab": (S(0.075, 0.075, 3), S(0.107, 0.115, 1)),  # -90 deg -> +90 deg
+    "near": (S(0.09, 0.1, 3), S(0.095, 0.104, 3)),
+    "far": (S(0.07, 0.066, 2), S(0.125, 0.13, 2)),
+    "two_rotations": (S(0.08, 0.1, 3), S(0.1, 0.09, 1)),
+    # starts in the corner where no turn is feasible: slide out, turn twice, come back
+    "detour": (S(0.07, 0.08, 3), S(0.13, 0.125, 1)),
+}
+
+
+@pytest.fixture(scope="module", params=[0.001, 0.0005], ids=["1mm", "0.5mm"])
+def planner(request):
+    return VFPlanner(VFGrasp(VFHand(), Polygon.square(0.02)), resolution=request.param)
+
+
+@pytest.fixture(scope="module")
+def planner_1mm():
+    return VFPlanner(VFGrasp(VFHand(), Polygon.square(0.02)), resolution=0.001)
+
+
+def check_plan(planner, plan, start, goal):
+    g, res = planner.grasp, planner.lattice.resolution
+    assert plan.states[0] == start and plan.states[-1] == goal
+    for a, s, t in zip(plan.actions, plan.states, plan.states[1:], strict=False):
+        if a.startswith("rotate"):
+            want = rotate(g, s, a.split("_")[1])
+            assert t.face == want.face
+            assert abs(t.d_left - want.d_left) < 1e-9 and abs(t.d_right - want.d_right) < 1e-9
+        else:
+            moved = abs(t.d_left - s.d_left) + abs(t.d_right - s.d_right)
+            assert t.face == s.face and abs(moved - res) < 1e-9
+            side = "right" if a.startswith("slide_left") else "left"
+            assert g.is_feasible(s, side) and g.is_feasible(t, side)
+
+
+@pytest.mark.benchmark(group="plan-query")
+@pytest.mark.parametrize("query", list(QUERIES))
+def test_ms_per_query(benchmark, planner, query):
+    start, goal = QUERIES[query]
+    plan = benchmark(planner.plan, start, goal, epsilon=2.0, beta=0.1)
+    check_plan(planner, plan, start, goal)
+    benchmark.extra_info["expansions"] = plan.expansions
+    benchmark.extra_info["switches"] = plan.switches
+
+
+def _search_inputs(planner, query):
+    start, goal = QUERIES[query]
+    lat = planner.lattice
+    s, g = lat.index(start), lat.index(goal)
+    return s, g, lat.heuristic_table(g)
+
+
+@pytest.mark.benchmark(group="throughput-detour")
+def test_throughput_ihmkit(benchmark, planner):
+    s, g, h = _search_inputs(planner, "detour")
+    res = benchmark(planner.lattice.searcher.run, s, g, h, epsilon=1.0, beta=1.0)
+    assert res.found and res.path[-1] == g
+    benchmark.extra_info["expansions"] = res.expansions
+    if benchmark.stats is not None:
+        benchmark.extra_info["expansions_per_s"] = res.expansions / benchmark.stats.stats.mean
+
+
+@pytest.mark.benchmark(group="throughput-detour")
+def test_throughput_generic_core(benchmark, planner):
+    s, g, h = _search_inputs(planner, "detour")
+    succ = planner.lattice.successors.__getitem__
+    res = benchmark(best_first_search, s, succ, g.__eq__, h.__getitem__, epsilon=1.0, beta=1.0)
+    assert res.found and res.path[-1] == g
+    benchmark.extra_info["expansions"] = res.expansions
+
+
+@pytest.mark.benchmark(group="throughput-detour")
+def test_throughput_baseline(benchmark, planner):
+    start, goal = QUERIES["detour"]
+    cost, expansions, path = benchmark(baseline_plan, planner, start, goal, 1.0, 1.0)
+    ours = planner.plan(start, goal, epsilon=1.0, beta=1.0)
+    assert math.isclose(cost, ours.cost, abs_tol=1e-9)  # both optimal
+    assert path[-1] == planner.lattice.index(goal)
+    benchmark.extra_info["expansions"] = expansions
+    if benchmark.stats is not None:
+        benchmark.extra_info["expansions_per_s"] = expansions / benchmark.stats.stats.mean
+
+
+def baseline_plan(planner, start, goal, epsilon, beta):
+    """Textbook weighted A*: tuple states, successors generated per expansion from the
+    cached feasibility tables, heuristic computed per node, dicts for g and parents."""
+    lat = planner.lattice
+    k, m, res = lat.k, lat.m, lat.resolution
+    fl, fr, cw = lat.flat_left.tolist(), lat.flat_right.tolist(), lat.cw_ok.tolist()
+    di, dj = lat.cw_di.tolist(), lat.cw_dj.tolist()
+    gn = lat.index(goal)
+    gk, rest = divmod(gn, m * m)
+    gi, gj = divmod(rest, m)
+
+    def h(s):
+        f, i, j = s
+        turns = min((f - gk) % k, (gk - f) % k)
+        return max((abs(i - gi) + abs(j - gj)) * res, turns * lat.min_turn_travel)
+
+    def successors(s):
+        f, i, j = s
+        if i + 1 < m and fr[f][i][j] and fr[f][i + 1][j]:
+            yield (f, i + 1, j), 0, res
+        if i > 0 and fr[f][i][j] and fr[f][i - 1][j]:
+            yield (f, i - 1, j), 1, res
+        if j + 1 < m and fl[f][i][j] and fl[f][i][j + 1]:
+            yield (f, i, j + 1), 2, res
+        if j > 0 and fl[f][i][j] and fl[f][i][j - 1]:
+            yield (f, i, j - 1), 3, res
+        if cw[f][i][j]:
+            yield ((f - 1) % k, i + di[f], j - dj[f]), 4, (di[f] + dj[f]) * res
+        n = (f + 1) % k
+        pi, pj = i - di[n], j + dj[n]
+        if 0 <= pi < m and 0 <= pj < m and cw[n][pi][pj]:
+            yield (n, pi, pj), 5, (di[n] + dj[n]) * res
+
+    si, rest = divmod(lat.index(start), m * m)
+    s0 = (si, *divmod(rest, m))
+    goal_t = (gk, gi, gj)
+    tie = itertools.count()
+    g = {s0: 0.0}
+    parent = {s0: (None, None)}
+    closed = set()
+    heap = [(epsilon * h(s0), h(s0), next(tie), s0)]
+    expansions = 0
+    while heap:
+        _, _, _, s = heapq.heappop(heap)
+        if s in closed:
+            continue
+        if s == goal_t:
+            break
+        closed.add(s)
+        expansions += 1
+        for c, a, cost in successors(s):
+            ng = g[s] + cost
+            if c not in closed and ng < g.get(c, math.inf):
+                g[c] = ng
+                parent[c] = (s, a)
+                w = epsilon * (beta if a == parent[s][1] else 1.0)
+                hc = h(c)
+                heapq.heappush(heap, (ng + w * hc, hc, next(tie), c))
+    else:
+        raise AssertionError("baseline found no plan")
+    path, node = [], goal_t
+    while node is not None:
+        path.append((node[0] * m + node[1]) * m + node[2])
+        node = parent[node][0]
+    return g[goal_t], expansions, path[::-1]
