@@ -396,6 +396,9 @@ class DxlEmulator:
         :class:`ManualClock` for simulated time).
     positions : Mapping[int, int], optional
         Initial position ticks per ID (centre tick by default).
+    reply_delay : float
+        Wall-time delay before replies are written, s (default none); also settable
+        later through the attribute of the same name.
 
     Examples
     --------
@@ -405,7 +408,8 @@ class DxlEmulator:
 
     def __init__(self, servos: Mapping[int, str], *, protocol: float = 2.0,
                  clock: Callable[[], float] = time.monotonic,
-                 positions: Mapping[int, int] | None = None) -> None:
+                 positions: Mapping[int, int] | None = None,
+                 reply_delay: float = 0.0) -> None:
         protocol = float(protocol)
         if protocol not in (1.0, 2.0):
             raise ConfigurationError(f"protocol must be 1.0 or 2.0, got {protocol}")
@@ -428,6 +432,8 @@ class DxlEmulator:
         self._truncate = 0
         self.packets_received = 0
         """Instruction packets parsed so far (valid checksum), for tests."""
+        self.reply_delay = float(reply_delay)
+        """Wall-time delay before each batch of replies, s (a slow servo or adapter)."""
         self._master = -1
         self._slave = -1
         self._wake_r = -1
@@ -581,6 +587,9 @@ class DxlEmulator:
                     self._parse_p2(buf, replies)
                 else:
                     self._parse_p1(buf, replies)
+            if replies and self.reply_delay > 0.0:
+                if select.select([wake], [], [], self.reply_delay)[0]:
+                    return
             if replies:
                 try:
                     os.write(master, bytes(replies))

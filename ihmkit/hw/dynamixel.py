@@ -198,6 +198,7 @@ def _port_handler_class() -> type:
             super().__init__(port_name)
             self.latency_ms = float(latency_ms)
             self.exclusive = bool(exclusive)
+            self.tap: bytearray | None = None  # when set, every byte received is copied here
 
         def setupPort(self, cflag_baud: int) -> bool:  # noqa: N802 - SDK name
             if self.is_open:
@@ -209,6 +210,19 @@ def _port_handler_class() -> type:
             self.ser.reset_input_buffer()
             self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
             return True
+
+        def readPort(self, length: int) -> bytes:  # noqa: N802 - SDK name
+            data = self.ser.read(length)
+            if self.tap is not None:
+                self.tap += data
+            return data
+
+        def clearPort(self) -> None:  # noqa: N802 - SDK name
+            if self.tap is not None:  # keep what the flush would throw away
+                waiting = self.ser.in_waiting
+                if waiting:
+                    self.tap += self.ser.read(waiting)
+            self.ser.reset_input_buffer()
 
         def closePort(self) -> None:  # noqa: N802 - SDK name
             if self.ser is not None:
@@ -259,11 +273,12 @@ def _port_error(port: str, err: Exception) -> CommunicationError:
 
 
 def open_port_handler(port: str, baudrate: int, *, latency_ms: float | None = None,
-                      exclusive: bool = True) -> Any:
+                      exclusive: bool = True, warn_latency: bool = True) -> Any:
     """Build and open a port handler at ``baudrate``; warn when the latency timer is high.
 
     ``latency_ms=None`` uses the adapter's latency timer when it can be read (at least
-    4 ms) and the SDK's 16 ms otherwise.
+    4 ms) and the SDK's 16 ms otherwise. ``warn_latency`` warns with
+    :class:`LatencyTimerWarning` when that timer is above 1 ms.
 
     Raises
     ------
@@ -273,7 +288,8 @@ def open_port_handler(port: str, baudrate: int, *, latency_ms: float | None = No
         The baud rate is not one the SDK supports.
     """
     timer = read_latency_timer_ms(port)
-    _warn_latency(port, timer)
+    if warn_latency:
+        _warn_latency(port, timer)
     if latency_ms is None:
         latency_ms = SDK_LATENCY_MS if timer is None else max(4.0, float(timer))
     handler = make_port_handler(port, latency_ms=latency_ms, exclusive=exclusive)
@@ -291,15 +307,18 @@ def scan(port: str, baudrate: int, protocol: float = 2.0, *, ids: Sequence[int] 
     """Find the servos on a bus: ``{id: model name}`` (``"model N"`` when unsupported).
 
     Protocol 2.0 uses one broadcast ping (about 1.4 s at 57600 baud, 0.8 s at 1 Mbps);
-    Protocol 1.0 pings each id in turn with a short timeout.
+    Protocol 1.0 pings each id in turn with a short timeout (about 2 s for all ids),
+    then pings again, patiently, any servo whose reply came too late. No latency-timer
+    warning is issued here; callers report it (``ihmkit hw doctor`` does).
     """
     import dynamixel_sdk
 
     protocol = _check_protocol(protocol)
     if latency_ms is None:
         timer = read_latency_timer_ms(port)
-        latency_ms = 2.0 if timer is None else timer + 1.0
-    handler = open_port_handler(port, baudrate, latency_ms=latency_ms, exclusive=exclusive)
+        latency_ms = 2.0 if timer is None else timer + 1.0  # late replies are re-pinged
+    handler = open_port_handler(port, baudrate, latency_ms=latency_ms, exclusive=exclusive,
+                                warn_latency=False)
     packets = dynamixel_sdk.PacketHandler(protocol)
     found: dict[int, int] = {}
     try:
@@ -309,15 +328,7 @@ def scan(port: str, baudrate: int, protocol: float = 2.0, *, ids: Sequence[int] 
                 raise _comm_result_error(result, "broadcast ping", (), 1)
             found = {int(i): int(v[0]) for i, v in data.items()}
         else:
-            for dxl_id in (range(253) if ids is None else ids):
-                try:
-                    model, result, _ = packets.ping(handler, dxl_id)
-                except IndexError:
-                    continue
-                finally:
-                    handler.is_using = False
-                if result == _COMM_SUCCESS:
-                    found[dxl_id] = int(model)
+            found = _ping_each(handler, packets, range(253) if ids is None else ids)
     except _PORT_ERRORS as err:
         raise _port_error(port, err) from err
     finally:
@@ -332,6 +343,69 @@ def scan(port: str, baudrate: int, protocol: float = 2.0, *, ids: Sequence[int] 
         except ConfigurationError:
             out[dxl_id] = f"model {number}"
     return out
+
+
+def _ping_each(handler: Any, packets: Any, ids: Sequence[int]) -> dict[int, int]:
+    """Ping ids one by one with a short timeout; re-ping any servo that answered late.
+
+    Every byte received during the sweep is tapped (the SDK would discard a reply
+    that missed its timeout), so a slow servo's late status packet is still seen, and
+    that id is pinged again with a patient timeout.
+    """
+    found: dict[int, int] = {}
+
+    def ping(dxl_id: int) -> None:
+        try:
+            model, result, _ = packets.ping(handler, dxl_id)
+        except IndexError:
+            return
+        finally:
+            handler.is_using = False
+        if result == _COMM_SUCCESS:
+            found[dxl_id] = int(model)
+
+    tapping = hasattr(handler, "tap")
+    if tapping:
+        handler.tap = bytearray()
+    try:
+        for dxl_id in ids:
+            ping(dxl_id)
+        if tapping:
+            time.sleep(0.05)  # let the last late replies arrive
+            handler.clearPort()
+            late = bytes(handler.tap)
+        else:
+            late = b""
+    finally:
+        if tapping:
+            handler.tap = None
+    slow = sorted(set(_status_ids(late)) - set(found))
+    if slow:
+        quick = handler.latency_ms
+        handler.latency_ms = max(quick, SDK_LATENCY_MS)
+        try:
+            for dxl_id in slow:
+                ping(dxl_id)
+        finally:
+            handler.latency_ms = quick
+    return found
+
+
+def _status_ids(data: bytes) -> list[int]:
+    """Ids of the Protocol 1.0 status packets in a byte stream (checksums verified)."""
+    ids = []
+    i = 0
+    while i + 6 <= len(data):
+        if data[i] == 0xFF and data[i + 1] == 0xFF and data[i + 2] < 0xFE:
+            length = data[i + 3]
+            end = i + 4 + length
+            if length >= 2 and end <= len(data):
+                if (~sum(data[i + 2:end - 1]) & 0xFF) == data[end - 1]:
+                    ids.append(data[i + 2])
+                    i = end
+                    continue
+        i += 1
+    return ids
 
 
 def _check_protocol(protocol: float) -> float:
