@@ -231,6 +231,8 @@ class ViaPoint:
 class Plan:
     """A plan from a start to a goal state.
 
+    ``orientations[i]`` is the object's orientation relative to the left finger at
+    ``states[i]`` (``alpha`` of the VF paper), rad.
     ``poses[i]`` is the object pose at ``states[i]`` with the object flat on the
     finger of the action that reached it (the first action's for ``states[0]``).
     ``path_length_m`` sums the object centre's straight moves, each pair of poses
@@ -240,6 +242,7 @@ class Plan:
 
     actions: tuple[str, ...]
     states: tuple[FingerSpaceState, ...]
+    orientations: tuple[float, ...]
     poses: tuple[Pose2D, ...]
     via_points: tuple[ViaPoint, ...]
     cost: float
@@ -258,8 +261,8 @@ class Plan:
             "expansions": self.expansions,
             "actions": list(self.actions),
             "states": [
-                [s.d_left, s.d_right, round(math.degrees(self._alpha[s.face]), 9)]
-                for s in self.states
+                [s.d_left, s.d_right, round(math.degrees(a), 9)]
+                for s, a in zip(self.states, self.orientations, strict=True)
             ],
             "poses": [[p.x, p.y, math.degrees(p.theta)] for p in self.poses],
             "via_points": [
@@ -277,8 +280,6 @@ class Plan:
             "epsilon": self.epsilon,
             "beta": self.beta,
         }
-
-    _alpha: tuple[float, ...] = ()
 
 
 class VFPlanner:
@@ -451,6 +452,7 @@ class VFPlanner:
         return Plan(
             actions=tuple(ACTIONS[a] for a in actions),
             states=states,
+            orientations=tuple(float(grasp.faces.alpha[s.face]) for s in states),
             poses=poses,
             via_points=tuple(vias),
             cost=float(cost),
@@ -460,7 +462,6 @@ class VFPlanner:
             plan_time_s=float(took),
             epsilon=float(eps),
             beta=float(beta),
-            _alpha=tuple(float(a) for a in grasp.faces.alpha),
         )
 
 
