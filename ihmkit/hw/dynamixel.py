@@ -741,6 +741,8 @@ class DynamixelBus:
                 if not failure.retry:
                     break
         assert last is not None
+        if last.kind is CommTimeoutError:
+            self._drain()
         who = ", ".join(self._describe(i) for i in (last.ids or ids))
         plural = "try" if attempt == 1 else "tries"
         message = f"{what} failed for {who} after {attempt} {plural}: {last.detail}"
@@ -772,6 +774,22 @@ class DynamixelBus:
                     self._port.clearPort()
                 except Exception:  # noqa: BLE001 - the port may be gone; nothing to flush
                     pass
+
+    def _drain(self) -> None:
+        """Wait out a late reply, then flush it.
+
+        Dynamixel packets carry no sequence number: a status packet arriving after its
+        transaction gave up would be taken as the answer to the next request of the
+        same length. After a transaction fails for good, wait one reply window and
+        flush, so the next request starts clean.
+        """
+        latency = float(getattr(self._port, "latency_ms", SDK_LATENCY_MS))
+        time.sleep((2.0 * latency + 2.0) / 1000.0)
+        with self._lock:
+            try:
+                self._port.clearPort()
+            except Exception:  # noqa: BLE001 - a vanished port has nothing to flush
+                pass
 
     def _describe(self, dxl_id: int) -> str:
         motor = self._by_id.get(dxl_id)
