@@ -29,6 +29,7 @@ from __future__ import annotations
 import errno
 import functools
 import os
+import select
 import threading
 import time
 import warnings
@@ -93,6 +94,8 @@ SDK_LATENCY_MS = 16.0
 """The SDK's built-in latency allowance (``port_handler.LATENCY_TIMER``), ms."""
 
 SYSFS_USB_SERIAL = "/sys/bus/usb-serial/devices"
+
+_IDLE_WAIT_S = 0.0005  # longest block per poll of an empty port (replies wake it at once)
 
 _COMM_SUCCESS = 0
 _COMM_PORT_BUSY = -1000
@@ -212,6 +215,12 @@ def _port_handler_class() -> type:
             return True
 
         def readPort(self, length: int) -> bytes:  # noqa: N802 - SDK name
+            # The SDK polls this in a busy loop; when nothing is waiting, block up to
+            # IDLE_WAIT_S in select (woken at once by data) instead of spinning, which
+            # frees the CPU and the GIL for other threads (an in-process emulator).
+            fd = getattr(self.ser, "fd", None)
+            if fd is not None and not self.ser.in_waiting:
+                select.select([fd], [], [], _IDLE_WAIT_S)
             data = self.ser.read(length)
             if self.tap is not None:
                 self.tap += data
@@ -382,10 +391,13 @@ def _ping_each(handler: Any, packets: Any, ids: Sequence[int]) -> dict[int, int]
     slow = sorted(set(_status_ids(late)) - set(found))
     if slow:
         quick = handler.latency_ms
-        handler.latency_ms = max(quick, SDK_LATENCY_MS)
+        handler.latency_ms = max(quick, 50.0)  # patient: a 102 ms window per try
         try:
             for dxl_id in slow:
-                ping(dxl_id)
+                for _ in range(3):  # it answered once: give it every chance
+                    ping(dxl_id)
+                    if dxl_id in found:
+                        break
         finally:
             handler.latency_ms = quick
     return found
