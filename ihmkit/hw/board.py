@@ -136,7 +136,7 @@ def open_serial_port(
     port.port = path
     port.baudrate = int(baudrate)
     port.timeout = _POLL
-    port.write_timeout = 0.5
+    port.write_timeout = 1.0  # a board that stops reading must not block us for ever
     port.exclusive = exclusive
     port.dtr = False
     port.rts = False
@@ -494,8 +494,8 @@ class SerialBoard:
                 sent.add(seq)
                 self._recent.append(seq)
                 self._drain()
-                self._write(build(seq), what)
                 try:
+                    self._write(build(seq), what)
                     frame = self._await_reply(seq, sent, self._clock() + wait, what)
                 except (ChecksumError, PacketError, CommTimeoutError) as err:
                     # A READY mid-transaction: the request may be lost; resend it.
@@ -600,8 +600,7 @@ class SerialBoard:
         try:
             self._port.write(data)
         except OSError as err:
-            if type(err).__name__ == "SerialTimeoutException":
-                self._counts["CommTimeoutError"] += 1
+            if type(err).__name__ == "SerialTimeoutException":  # retried by _transact
                 raise CommTimeoutError(f"write of {what} timed out") from err
             raise self._lost(err, f"write of {what}") from err
         except (ValueError, TypeError, AttributeError) as err:

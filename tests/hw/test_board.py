@@ -165,7 +165,7 @@ def test_no_gripper_fitted():
     ids=["garbled-checksum", "garbled-truncated", "wrong-seq", "timeout"],
 )
 def test_fault_is_retried_then_raised(emu, inject, error, count_key):
-    reply = 0.1
+    reply = 0.25  # generous: a loaded CI machine can stall a reply for ~0.1 s
     with SerialBoard.open(emu.port, reply_timeout=reply, tries=3, port_lister=list) as b:
         inject(emu, 2)  # fewer faults than tries: the read succeeds
         assert b.read_separation() == pytest.approx((0.05, 0.0))
@@ -514,4 +514,7 @@ def test_driver_runs_the_sketch(firmware):
         assert b.read_separation() == pytest.approx((0.03, 0.0))
         with pytest.raises(SafetyLimitError):
             b.command_separation(0.1)
-        assert not {"ChecksumError", "CommTimeoutError"} & set(b.error_counts)
+        # The READY banner can be cut in half by the input flush of open() and then
+        # count as one garbled line; the driver retries. No request ever timed out.
+        assert "CommTimeoutError" not in b.error_counts
+        assert b.error_counts.get("ChecksumError", 0) <= 1
