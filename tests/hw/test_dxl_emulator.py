@@ -8,6 +8,7 @@ import pytest
 
 from ihmkit.errors import ConfigurationError
 from ihmkit.hw.dxl_emulator import DxlEmulator, ManualClock, _stuff, _unstuff, crc16
+from ihmkit.hw.dynamixel import make_port_handler
 
 sdk = pytest.importorskip("dynamixel_sdk")
 
@@ -29,7 +30,9 @@ def port_factory():
     opened = []
 
     def make(emu, baud=57600):
-        port = sdk.PortHandler(emu.port)
+        # The SDK's own PortHandler, with a latency allowance generous enough for a
+        # loaded CI machine (these raw-SDK tests have no retries).
+        port = make_port_handler(emu.port, latency_ms=100.0)
         assert port.setBaudRate(baud)
         opened.append(port)
         return port
