@@ -351,13 +351,16 @@ class SerialBoard:
         """
         deadline = self._clock() + check_scalar("timeout", timeout, nonnegative=True)
         try:
-            return self.identify()
+            ident = self.identify()
         except (CommTimeoutError, ChecksumError, PacketError) as err:
             remaining = deadline - self._clock()
             if remaining <= 0:
                 raise CommTimeoutError(f"board does not answer within {timeout} s") from err
-        self.wait_ready(remaining)
-        return self.identify()
+            self.wait_ready(remaining)
+            ident = self.identify()
+        with self._lock:
+            self._ready_seen = None  # any reset so far is accounted for by this handshake
+        return ident
 
     def wait_ready(self, timeout: float = 3.0) -> BoardIdentity:
         """Wait for the firmware's ``READY`` banner after a reset, against a deadline.

@@ -25,6 +25,7 @@ import select
 import threading
 import time
 import tty
+from collections import deque
 from collections.abc import Callable
 
 from ihmkit._validation import check_range, check_scalar
@@ -135,8 +136,8 @@ class BoardEmulator:
         self._corrupt: list[str] = []
         self._wrong_seq = 0
         self._vanish_requested = False
-        self.requests: list[bytes] = []
-        """Every complete line received, in order (for tests)."""
+        self.requests: deque[bytes] = deque(maxlen=10_000)
+        """The latest complete lines received, in order (for tests)."""
         self.resets = 0
         self._rx = bytearray()
         # Per finger: (due time, reply) of a surface change not yet confirmed.
