@@ -1264,9 +1264,15 @@ class DynamixelBus:
     # --- recovery and end state -------------------------------------------------------
     def reconnect(self, port: str | None = None, *, baudrate: int | None = None,
                   latency_ms: float | None = None) -> None:
-        """Reopen the port (same path, or ``port``, e.g. from :func:`find_port_by_serial`)
-        and connect again, all or nothing; the modes set before are restored."""
+        """Reopen the port and connect again, all or nothing; restore the modes set before.
+
+        ``port`` defaults to the old path or, when that is gone and the adapter's serial
+        number is known, to wherever that adapter reappeared (a replugged adapter may come
+        back as another ``ttyUSB`` index).
+        """
         path = self.port_name if port is None else port
+        if port is None and self.adapter_serial and not os.path.exists(path):
+            path = find_port_by_serial(self.adapter_serial)
         baud = int(getattr(self._port, "baudrate", 57600)) if baudrate is None else baudrate
         latency = getattr(self._port, "latency_ms", None) if latency_ms is None else latency_ms
         with self._lock:

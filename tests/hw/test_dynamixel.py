@@ -529,3 +529,25 @@ def test_calibration_refused_for_other_adapter_or_servo(tmp_path):
     bad.write_text("{not json")
     with pytest.raises(ConfigurationError, match="not valid JSON"):
         load_calibration(bad)
+
+
+def test_fault_under_safe_state_guard_keeps_run_log(x_rig, tmp_path):
+    from ihmkit.hw.safety import RunLog, SafeStateGuard, read_run_log
+
+    emu, bus = x_rig
+    path = tmp_path / "run.jsonl"
+    with pytest.raises(CommTimeoutError):
+        with RunLog(path) as log, SafeStateGuard(bus, EndPolicy.TORQUE_OFF, log=log):
+            bus.set_torque(True)
+            for _ in range(3):
+                log.event("tick", positions=bus.read_positions())
+            # more than defeats the sync read (2 replies per try): the torque-off
+            # writes, with their larger budget (safety_retries), still get through
+            emu.drop_replies(2 * bus.retries + 2)
+            bus.read_positions()
+    events = [record["event"] for record in read_run_log(path, strict=True)]
+    assert events[0] == "start" and events.count("tick") == 3
+    assert "safe_state" in events and events[-1] == "end"
+    for dxl_id in emu.ids:
+        assert emu.register(dxl_id, "torque_enable") == 0
+    assert bus.error_counts["left"] >= bus.retries + 2
