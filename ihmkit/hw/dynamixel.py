@@ -559,24 +559,34 @@ class DynamixelBus:
         sleep: Callable[[float], None] = time.sleep,
         connect: bool = True,
     ) -> None:
-        self.reboot_faulted = bool(reboot_faulted)
         self._port = port_handler
         self._closed = False
         try:
-            self._setup(motors, protocol, packet_handler, retries, safety_retries, watchdog,
-                        default_mode, end_policy, park_positions, hold_current, calibration,
-                        adapter_serial, reboot_timeout, clock, sleep)
+            self._configure_bus(
+                motors, protocol=protocol, packet_handler=packet_handler, retries=retries,
+                safety_retries=safety_retries, watchdog=watchdog, default_mode=default_mode,
+                end_policy=end_policy, park_positions=park_positions,
+                hold_current=hold_current, calibration=calibration,
+                adapter_serial=adapter_serial, reboot_timeout=reboot_timeout,
+                reboot_faulted=reboot_faulted, clock=clock, sleep=sleep)
             if connect:
                 self.connect()
         except BaseException:
-            self.close()
+            self.close()  # the bus owns the port: never leave it open behind a failure
             raise
 
-    def _setup(self, motors, protocol, packet_handler, retries, safety_retries, watchdog,
-               default_mode, end_policy, park_positions, hold_current, calibration,
-               adapter_serial, reboot_timeout, clock, sleep) -> None:
+    def _configure_bus(self, motors: Sequence[MotorConfig], *, protocol: float,
+                       packet_handler: Any, retries: int, safety_retries: int | None,
+                       watchdog: float, default_mode: OperatingMode | None, end_policy: Any,
+                       park_positions: Mapping[str, float] | None,
+                       hold_current: float | None, calibration: Any,
+                       adapter_serial: str | None, reboot_timeout: float,
+                       reboot_faulted: bool, clock: Clock,
+                       sleep: Callable[[float], None]) -> None:
+        """Validate and store the constructor's arguments (nothing is sent)."""
         from ihmkit.hw.safety import EndPolicy
 
+        self.reboot_faulted = bool(reboot_faulted)
         self.protocol = _check_protocol(protocol)
         if packet_handler is None:
             import dynamixel_sdk
@@ -726,7 +736,10 @@ class DynamixelBus:
 
     def mode(self, name: str) -> OperatingMode:
         """The operating mode this bus last set on motor ``name``."""
-        return self._modes[self._motor(name).name]
+        m = self._motor(name)
+        if m.name not in self._modes:
+            raise ConfigurationError(f"motor {name!r} has no mode set yet (not connected)")
+        return self._modes[m.name]
 
     # --- transactions -----------------------------------------------------------------
     def _run(self, what: str, motors: Sequence[MotorConfig], op: Callable[[], T],
@@ -1325,10 +1338,15 @@ class DynamixelBus:
         if self._closed:
             return
         self._closed = True
-        try:
+        lock = getattr(self, "_lock", None)
+        locked = lock.acquire(timeout=1.0) if lock is not None else False
+        try:  # wait (briefly) for a transaction in another thread to finish
             self._port.closePort()
         except Exception:  # noqa: BLE001 - closing a vanished port
             pass
+        finally:
+            if locked:
+                lock.release()
 
     def __repr__(self) -> str:
         state = "closed" if self._closed else "open"
