@@ -709,7 +709,12 @@ class DynamixelBus:
         self._torque[m.name] = bool(self._read(m, "torque_enable"))
         self.set_operating_mode(m.name, self.default_mode)
         if m.spec.has_current:
-            self._write(m, "goal_current", amps_to_current(m.current_limit, m.spec))
+            units = amps_to_current(m.current_limit, m.spec)
+            # The servo's own Current Limit (EEPROM) bounds current and current-based
+            # position modes even if a bad goal ever got through; written only on change.
+            if self._read(m, "current_limit", allow_alert=True) != units:
+                self.write_eeprom(m.name, "current_limit", units)
+            self._write(m, "goal_current", units)
 
     # --- properties -------------------------------------------------------------------
     @property
@@ -1220,6 +1225,28 @@ class DynamixelBus:
             self.write_eeprom(m.name, "cw_angle_limit", cw)
         if self._read(m, "ccw_angle_limit", allow_alert=True) != ccw:
             self.write_eeprom(m.name, "ccw_angle_limit", ccw)
+
+    def watchdog_tripped(self, names: Sequence[str] | None = None) -> dict[str, bool]:
+        """Whether each X-series motor's Bus Watchdog has tripped (host was silent too
+        long). A tripped servo has stopped and ignores goal writes until re-armed."""
+        out = {}
+        for m in self._select(names):
+            if self.protocol != 2.0:
+                out[m.name] = False
+                continue
+            value = self._read(m, "bus_watchdog", allow_alert=True)
+            out[m.name] = value == -1  # the register reads 0xFF (-1) once tripped
+        return out
+
+    def rearm_watchdog(self, names: Sequence[str] | None = None) -> None:
+        """Clear a tripped Bus Watchdog and arm it again (motors in velocity, current or
+        PWM mode); goal writes are accepted again afterwards."""
+        for m in self._select(names):
+            if self.protocol != 2.0:
+                continue
+            self._write(m, "bus_watchdog", 0)
+            if self._modes.get(m.name) in _WATCHDOG_MODES:
+                self._write(m, "bus_watchdog", self._watchdog_units)
 
     def set_torque(self, enabled: bool, names: Sequence[str] | None = None) -> None:
         """Torque on or off, motor by motor: one failure never skips the others.

@@ -141,6 +141,7 @@ def test_x_defaults_to_current_based_position(x_rig):
     for m in bus.motors.values():
         assert emu.register(m.id, "operating_mode") == 5
         assert emu.register(m.id, "goal_current") == round(m.current_limit / 2.69e-3)
+        assert emu.register(m.id, "current_limit") == round(m.current_limit / 2.69e-3)
         assert bus.mode(m.name) is OperatingMode.CURRENT_BASED_POSITION
 
 
@@ -183,6 +184,13 @@ def test_velocity_mode_moves_and_watchdog_stops_dead_host(x_rig, clock):
     clock.advance(30.0)  # the host "dies": no packet for far longer than the watchdog
     moved = emu.register(20, "present_position") * TICK - math.pi - start
     assert moved == pytest.approx(0.15, abs=0.01)  # 50 ms + 100 ms watchdog at 1 rad/s
+    assert bus.watchdog_tripped() == {"left": True, "right": False}
+    bus.rearm_watchdog(["left"])
+    assert bus.watchdog_tripped(["left"]) == {"left": False}
+    bus.write_goal_velocities({"left": -1.0})
+    bus.read_positions()
+    clock.advance(0.05)
+    assert bus.read_velocities(["left"])["left"] == pytest.approx(-1.0, abs=0.03)
 
 
 def test_eeprom_write_torque_off_and_confirmed(x_rig):
@@ -551,3 +559,16 @@ def test_fault_under_safe_state_guard_keeps_run_log(x_rig, tmp_path):
     for dxl_id in emu.ids:
         assert emu.register(dxl_id, "torque_enable") == 0
     assert bus.error_counts["left"] >= bus.retries + 2
+
+
+def test_protocol1_wheel_mode_velocity(p1_rig, clock):
+    emu, bus = p1_rig
+    bus.set_operating_mode("left", OperatingMode.VELOCITY)
+    assert emu.register(1, "cw_angle_limit") == 0 and emu.register(1, "ccw_angle_limit") == 0
+    bus.set_torque(True, ["left"])
+    bus.write_goal_velocities({"left": -0.5})
+    bus.read_positions(["left"])
+    clock.advance(0.1)
+    assert bus.read_velocities(["left"])["left"] == pytest.approx(-0.5, abs=0.02)
+    with pytest.raises(ConfigurationError, match="no current"):
+        bus.set_operating_mode("left", OperatingMode.CURRENT)
