@@ -67,7 +67,7 @@ def _doctor_command(args: argparse.Namespace) -> int:
 def run_scan(port: str, baud: int, protocol: float = 2.0, *, out: Printer = print,
              err: Printer | None = None) -> int:
     """Print ``<id> <model>`` for every servo found; return 0, or 1 when none answered."""
-    from ihmkit.hw.dynamixel import read_latency_timer_ms, scan
+    from ihmkit.hw._dxl_port import read_latency_timer_ms, scan
 
     err = err or _stderr
     found = scan(port, baud, protocol)
@@ -100,7 +100,7 @@ def run_doctor(port: str, *, bauds: Sequence[int] = DOCTOR_BAUDS,
                protocols: Sequence[float] = (2.0, 1.0), stop_at_first: bool = True,
                out: Printer = print) -> int:
     """Diagnose ``port``; print findings and advice. Return 0 when servos answered."""
-    from ihmkit.hw.dynamixel import SYSFS_USB_SERIAL, read_latency_timer_ms, scan
+    from ihmkit.hw._dxl_port import SYSFS_USB_SERIAL, read_latency_timer_ms, scan
 
     advice: list[str] = []
     out(f"port: {port}")

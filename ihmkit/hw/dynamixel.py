@@ -22,19 +22,18 @@ After any exception inside a transaction (``KeyboardInterrupt`` included) the SD
 ``is_using`` flag is cleared and stale input bytes are flushed, so the same bus keeps
 working. ``dynamixel_sdk`` and ``serial`` are imported only when a bus or port is
 built; ``import ihmkit`` does not load them.
+
+Port helpers (:func:`open_port_handler`, :func:`scan`, :func:`read_latency_timer_ms`,
+:func:`find_port_by_serial`, ...) live in :mod:`ihmkit.hw._dxl_port` and are
+re-exported here.
 """
 
 from __future__ import annotations
 
-import errno
-import functools
 import os
-import select
 import threading
 import time
-import warnings
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
 from typing import Any, TypeVar
 
 from ihmkit._validation import check_scalar
@@ -47,9 +46,24 @@ from ihmkit.errors import (
     HardwareFault,
     IhmkitError,
     PacketError,
-    PortBusyError,
     SafetyLimitError,
     ServoHardwareError,
+)
+from ihmkit.hw._dxl_port import (
+    _COMM_SUCCESS,
+    _PORT_ERRORS,
+    SDK_LATENCY_MS,
+    LatencyTimerWarning,
+    _check_protocol,
+    _comm_failure,
+    _Failure,
+    _make_error,
+    adapter_serial_number,
+    find_port_by_serial,
+    make_port_handler,
+    open_port_handler,
+    read_latency_timer_ms,
+    scan,
 )
 from ihmkit.hw.control_table import (
     P1_ERROR_BITS,
@@ -83,29 +97,6 @@ __all__ = [
 
 T = TypeVar("T")
 
-try:  # a vanished tty fails termios calls with termios.error, not OSError
-    import termios
-
-    _PORT_ERRORS: tuple[type[Exception], ...] = (OSError, termios.error)
-except ImportError:  # pragma: no cover - not POSIX
-    _PORT_ERRORS = (OSError,)
-
-SDK_LATENCY_MS = 16.0
-"""The SDK's built-in latency allowance (``port_handler.LATENCY_TIMER``), ms."""
-
-SYSFS_USB_SERIAL = "/sys/bus/usb-serial/devices"
-
-_IDLE_WAIT_S = 0.0005  # longest block per poll of an empty port (replies wake it at once)
-
-_COMM_SUCCESS = 0
-_COMM_PORT_BUSY = -1000
-_COMM_TX_FAIL = -1001
-_COMM_RX_FAIL = -1002
-_COMM_TX_ERROR = -2000
-_COMM_RX_TIMEOUT = -3001
-_COMM_RX_CORRUPT = -3002
-_COMM_NOT_AVAILABLE = -9000
-_BROADCAST = 0xFE
 _P2_ALERT = 0x80
 _P2_ERR_CRC = 3
 _P2_CODES = {
@@ -122,362 +113,6 @@ _WATCHDOG_UNIT_S = 0.020
 _WATCHDOG_MODES = (OperatingMode.VELOCITY, OperatingMode.CURRENT, OperatingMode.PWM)
 _P1_MODES = (OperatingMode.POSITION, OperatingMode.CURRENT_BASED_POSITION,
              OperatingMode.VELOCITY)
-
-
-class LatencyTimerWarning(UserWarning):
-    """The USB serial adapter's latency timer is above 1 ms (it slows every transaction)."""
-
-
-# --- ports -----------------------------------------------------------------------------
-
-
-def read_latency_timer_ms(port: str, *, sysfs_root: str | os.PathLike = SYSFS_USB_SERIAL
-                          ) -> int | None:
-    """Latency timer of a USB serial adapter on Linux, ms, or None when unknown.
-
-    Reads ``/sys/bus/usb-serial/devices/<tty>/latency_timer`` (symlinks such as
-    ``/dev/serial/by-id/...`` are resolved first). Ptys, non-FTDI adapters and other
-    systems have no such file and give None.
-    """
-    tty_name = Path(os.path.realpath(port)).name
-    try:
-        text = (Path(sysfs_root) / tty_name / "latency_timer").read_text(encoding="ascii")
-        return int(text.strip())
-    except (OSError, ValueError):
-        return None
-
-
-def _warn_latency(port: str, timer: int | None, stacklevel: int = 3) -> None:
-    if timer is not None and timer > 1:
-        tty_name = Path(os.path.realpath(port)).name
-        warnings.warn(
-            f"{port}: USB latency timer is {timer} ms, which adds up to {2 * timer} ms to "
-            f"every servo transaction; set it to 1 ms: "
-            f"echo 1 | sudo tee {SYSFS_USB_SERIAL}/{tty_name}/latency_timer "
-            "(or the udev rule in the README)",
-            LatencyTimerWarning,
-            stacklevel=stacklevel,
-        )
-
-
-def adapter_serial_number(port: str) -> str | None:
-    """USB serial number of the adapter behind ``port`` (None for ptys and unknown ports)."""
-    try:
-        from serial.tools import list_ports
-    except ImportError:  # pragma: no cover - pyserial is a dependency of the hw extra
-        return None
-    real = os.path.realpath(port)
-    for info in list_ports.comports():
-        if info.device in (port, real) and info.serial_number:
-            return str(info.serial_number)
-    return None
-
-
-def find_port_by_serial(serial_number: str) -> str:
-    """Device path of the USB adapter with ``serial_number`` (stable across replugging).
-
-    Raises
-    ------
-    DisconnectedError
-        No adapter with that serial number is plugged in.
-    """
-    from serial.tools import list_ports
-
-    for info in list_ports.comports():
-        if info.serial_number == serial_number:
-            return str(info.device)
-    raise DisconnectedError(f"no USB serial adapter with serial number {serial_number!r}")
-
-
-@functools.cache
-def _port_handler_class() -> type:
-    import dynamixel_sdk
-    import serial
-
-    class ExclusivePortHandler(dynamixel_sdk.PortHandler):
-        """SDK port handler that locks the port and uses a configurable latency allowance."""
-
-        def __init__(self, port_name: str, latency_ms: float, exclusive: bool) -> None:
-            super().__init__(port_name)
-            self.latency_ms = float(latency_ms)
-            self.exclusive = bool(exclusive)
-            self.tap: bytearray | None = None  # when set, every byte received is copied here
-
-        def setupPort(self, cflag_baud: int) -> bool:  # noqa: N802 - SDK name
-            if self.is_open:
-                self.closePort()
-            self.ser = serial.Serial(port=self.port_name, baudrate=self.baudrate,
-                                     bytesize=serial.EIGHTBITS, timeout=0,
-                                     exclusive=self.exclusive or None)
-            self.is_open = True
-            self.ser.reset_input_buffer()
-            self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
-            return True
-
-        def readPort(self, length: int) -> bytes:  # noqa: N802 - SDK name
-            # The SDK polls this in a busy loop; when nothing is waiting, block up to
-            # IDLE_WAIT_S in select (woken at once by data) instead of spinning, which
-            # frees the CPU and the GIL for other threads (an in-process emulator).
-            fd = getattr(self.ser, "fd", None)
-            if fd is not None and not self.ser.in_waiting:
-                select.select([fd], [], [], _IDLE_WAIT_S)
-            data = self.ser.read(length)
-            if self.tap is not None:
-                self.tap += data
-            return data
-
-        def clearPort(self) -> None:  # noqa: N802 - SDK name
-            if self.tap is not None:  # keep what the flush would throw away
-                waiting = self.ser.in_waiting
-                if waiting:
-                    self.tap += self.ser.read(waiting)
-            self.ser.reset_input_buffer()
-
-        def closePort(self) -> None:  # noqa: N802 - SDK name
-            if self.ser is not None:
-                self.ser.close()
-            self.is_open = False
-
-        def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 - SDK name
-            self.packet_start_time = self.getCurrentTime()
-            self.packet_timeout = (self.tx_time_per_byte * packet_length
-                                   + 2.0 * self.latency_ms + 2.0)
-
-    return ExclusivePortHandler
-
-
-def make_port_handler(port: str, *, latency_ms: float = SDK_LATENCY_MS,
-                      exclusive: bool = True) -> Any:
-    """An unopened ``dynamixel_sdk.PortHandler`` that opens ``port`` exclusively.
-
-    Parameters
-    ----------
-    port : str
-        Device path (``/dev/ttyUSB0``, ``/dev/serial/by-id/...``, a pty).
-    latency_ms : float
-        Latency allowance per status packet, ms: the SDK waits
-        ``bytes * byte_time + 2 * latency_ms + 2`` ms for a reply.
-    exclusive : bool
-        Lock the port (``flock``) so that a second owner fails with
-        :class:`~ihmkit.errors.PortBusyError`.
-    """
-    latency_ms = check_scalar("latency_ms", latency_ms, positive=True)
-    return _port_handler_class()(port, latency_ms, exclusive)
-
-
-def _port_error(port: str, err: Exception) -> CommunicationError:
-    code = getattr(err, "errno", None)
-    if code is None and err.args and isinstance(err.args[0], int):
-        code = err.args[0]  # termios.error carries (errno, text)
-    text = str(err)
-    if code in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EBUSY) or "lock" in text.lower():
-        return PortBusyError(f"{port} is busy: another process (or bus) owns it ({text})")
-    if code in (errno.ENOENT, errno.ENXIO, errno.ENODEV, errno.EIO):
-        return DisconnectedError(f"{port} does not exist or vanished ({text})")
-    if code == errno.EACCES:
-        return CommunicationError(
-            f"no permission to open {port} ({text}); add yourself to the 'dialout' group"
-        )
-    return CommunicationError(f"cannot open {port}: {text}")
-
-
-def open_port_handler(port: str, baudrate: int, *, latency_ms: float | None = None,
-                      exclusive: bool = True, warn_latency: bool = True) -> Any:
-    """Build and open a port handler at ``baudrate``; warn when the latency timer is high.
-
-    ``latency_ms=None`` uses the adapter's latency timer when it can be read (at least
-    4 ms) and the SDK's 16 ms otherwise. ``warn_latency`` warns with
-    :class:`LatencyTimerWarning` when that timer is above 1 ms.
-
-    Raises
-    ------
-    PortBusyError, DisconnectedError, CommunicationError
-        The port is owned by someone else, does not exist, or cannot be opened.
-    ConfigurationError
-        The baud rate is not one the SDK supports.
-    """
-    timer = read_latency_timer_ms(port)
-    if warn_latency:
-        _warn_latency(port, timer)
-    if latency_ms is None:
-        latency_ms = SDK_LATENCY_MS if timer is None else max(4.0, float(timer))
-    handler = make_port_handler(port, latency_ms=latency_ms, exclusive=exclusive)
-    try:
-        ok = handler.setBaudRate(int(baudrate))
-    except _PORT_ERRORS as err:
-        raise _port_error(port, err) from err
-    if not ok:
-        raise ConfigurationError(f"baud rate {baudrate} is not supported by dynamixel_sdk")
-    return handler
-
-
-def scan(port: str, baudrate: int, protocol: float = 2.0, *, ids: Sequence[int] | None = None,
-         latency_ms: float | None = None, exclusive: bool = True) -> dict[int, str]:
-    """Find the servos on a bus: ``{id: model name}`` (``"model N"`` when unsupported).
-
-    Protocol 2.0 uses one broadcast ping (about 1.4 s at 57600 baud, 0.8 s at 1 Mbps);
-    Protocol 1.0 pings each id in turn with a short timeout (about 2 s for all ids),
-    then pings again, patiently, any servo whose reply came too late. No latency-timer
-    warning is issued here; callers report it (``ihmkit hw doctor`` does).
-    """
-    import dynamixel_sdk
-
-    protocol = _check_protocol(protocol)
-    if latency_ms is None:
-        timer = read_latency_timer_ms(port)
-        latency_ms = 2.0 if timer is None else timer + 1.0  # late replies are re-pinged
-    handler = open_port_handler(port, baudrate, latency_ms=latency_ms, exclusive=exclusive,
-                                warn_latency=False)
-    packets = dynamixel_sdk.PacketHandler(protocol)
-    found: dict[int, int] = {}
-    try:
-        if protocol == 2.0 and ids is None:
-            data, result = packets.broadcastPing(handler)
-            if result not in (_COMM_SUCCESS, _COMM_RX_TIMEOUT, _COMM_RX_CORRUPT):
-                raise _comm_result_error(result, "broadcast ping", (), 1)
-            found = {int(i): int(v[0]) for i, v in data.items()}
-        else:
-            found = _ping_each(handler, packets, range(253) if ids is None else ids)
-    except _PORT_ERRORS as err:
-        raise _port_error(port, err) from err
-    finally:
-        try:
-            handler.closePort()
-        except _PORT_ERRORS:
-            pass
-    out = {}
-    for dxl_id, number in sorted(found.items()):
-        try:
-            out[dxl_id] = model_by_number(number, protocol).name
-        except ConfigurationError:
-            out[dxl_id] = f"model {number}"
-    return out
-
-
-def _ping_each(handler: Any, packets: Any, ids: Sequence[int]) -> dict[int, int]:
-    """Ping ids one by one with a short timeout; re-ping any servo that answered late.
-
-    Every byte received during the sweep is tapped (the SDK would discard a reply
-    that missed its timeout), so a slow servo's late status packet is still seen, and
-    that id is pinged again with a patient timeout.
-    """
-    found: dict[int, int] = {}
-
-    def ping(dxl_id: int) -> None:
-        try:
-            model, result, _ = packets.ping(handler, dxl_id)
-        except IndexError:
-            return
-        finally:
-            handler.is_using = False
-        if result == _COMM_SUCCESS:
-            found[dxl_id] = int(model)
-
-    tapping = hasattr(handler, "tap")
-    if tapping:
-        handler.tap = bytearray()
-    try:
-        for dxl_id in ids:
-            ping(dxl_id)
-        if tapping:
-            time.sleep(0.05)  # let the last late replies arrive
-            handler.clearPort()
-            late = bytes(handler.tap)
-        else:
-            late = b""
-    finally:
-        if tapping:
-            handler.tap = None
-    slow = sorted(set(_status_ids(late)) - set(found))
-    if slow:
-        quick = handler.latency_ms
-        handler.latency_ms = max(quick, 50.0)  # patient: a 102 ms window per try
-        try:
-            for dxl_id in slow:
-                for _ in range(3):  # it answered once: give it every chance
-                    ping(dxl_id)
-                    if dxl_id in found:
-                        break
-        finally:
-            handler.latency_ms = quick
-    return found
-
-
-def _status_ids(data: bytes) -> list[int]:
-    """Ids of the Protocol 1.0 status packets in a byte stream (checksums verified)."""
-    ids = []
-    i = 0
-    while i + 6 <= len(data):
-        if data[i] == 0xFF and data[i + 1] == 0xFF and data[i + 2] < 0xFE:
-            length = data[i + 3]
-            end = i + 4 + length
-            if length >= 2 and end <= len(data):
-                if (~sum(data[i + 2:end - 1]) & 0xFF) == data[end - 1]:
-                    ids.append(data[i + 2])
-                    i = end
-                    continue
-        i += 1
-    return ids
-
-
-def _check_protocol(protocol: float) -> float:
-    try:
-        value = float(protocol)
-    except (TypeError, ValueError) as err:
-        raise ConfigurationError(f"protocol must be 1.0 or 2.0, got {protocol!r}") from err
-    if value not in (1.0, 2.0):
-        raise ConfigurationError(f"protocol must be 1.0 or 2.0, got {protocol!r}")
-    return value
-
-
-# --- failures --------------------------------------------------------------------------
-
-
-class _Failure(Exception):
-    """One failed try (internal): the error class to raise if no try succeeds."""
-
-    def __init__(self, kind: type[IhmkitErrorT], detail: str, ids: tuple[int, ...],
-                 *, retry: bool = True, code: int = 0) -> None:
-        super().__init__(detail)
-        self.kind = kind
-        self.detail = detail
-        self.ids = ids
-        self.retry = retry
-        self.code = code
-
-
-IhmkitErrorT = CommunicationError | HardwareFault | ConfigurationError
-
-
-def _comm_failure(result: int, ids: tuple[int, ...]) -> _Failure:
-    if result == _COMM_RX_TIMEOUT:
-        return _Failure(CommTimeoutError, "no status packet (timeout)", ids)
-    if result == _COMM_RX_CORRUPT:
-        return _Failure(ChecksumError, "corrupt or incomplete status packet (bad CRC/checksum)",
-                        ids)
-    if result == _COMM_PORT_BUSY:
-        return _Failure(PortBusyError, "SDK reports the port in use", ids)
-    if result in (_COMM_TX_FAIL, _COMM_RX_FAIL):
-        return _Failure(CommunicationError, "could not transmit the instruction packet", ids)
-    if result == _COMM_TX_ERROR:
-        return _Failure(PacketError, "instruction packet rejected by the SDK", ids, retry=False)
-    if result == _COMM_NOT_AVAILABLE:
-        return _Failure(ConfigurationError, "not available on this protocol", ids, retry=False)
-    return _Failure(CommunicationError, f"SDK result {result}", ids)
-
-
-def _comm_result_error(result: int, what: str, ids: tuple[int, ...], tries: int) -> Exception:
-    failure = _comm_failure(result, ids)
-    return _make_error(failure, f"{what}: {failure.detail}", tries)
-
-
-def _make_error(failure: _Failure, message: str, tries: int) -> Exception:
-    kind = failure.kind
-    if issubclass(kind, CommunicationError):
-        return kind(message, ids=failure.ids, tries=tries)
-    if issubclass(kind, HardwareFault):
-        return kind(message, ids=failure.ids, code=failure.code)
-    return kind(message)
 
 
 # --- the bus ---------------------------------------------------------------------------

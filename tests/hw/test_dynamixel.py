@@ -17,6 +17,7 @@ from ihmkit.errors import (
     SafetyLimitError,
     ServoHardwareError,
 )
+from ihmkit.hw import _dxl_port
 from ihmkit.hw import dynamixel as dxl
 from ihmkit.hw.control_table import MODELS, MotorConfig
 from ihmkit.hw.dxl_emulator import DxlEmulator, ManualClock
@@ -483,8 +484,8 @@ def test_latency_timer_read_from_sysfs(tmp_path):
     assert dxl.read_latency_timer_ms("/dev/ttyUSB7", sysfs_root=tmp_path) == 16
     assert dxl.read_latency_timer_ms("/dev/ttyUSB8", sysfs_root=tmp_path) is None
     with pytest.warns(LatencyTimerWarning, match="set it to 1 ms"):
-        dxl._warn_latency("/dev/ttyUSB7", 16)
-    dxl._warn_latency("/dev/ttyUSB7", 1)  # no warning (warnings are errors here)
+        _dxl_port._warn_latency("/dev/ttyUSB7", 16)
+    _dxl_port._warn_latency("/dev/ttyUSB7", 1)  # no warning (warnings are errors here)
 
 
 def test_import_ihmkit_does_not_load_sdk():

@@ -5,6 +5,7 @@ import time
 import pytest
 
 from ihmkit import cli
+from ihmkit.hw import _dxl_port
 from ihmkit.hw import dynamixel as dxl
 from ihmkit.hw.control_table import MotorConfig
 from ihmkit.hw.dxl_emulator import DxlEmulator
@@ -84,7 +85,7 @@ def test_doctor_missing_port(capsys):
 
 
 def test_doctor_busy_port_and_latency_advice(capsys, monkeypatch):
-    monkeypatch.setattr(dxl, "read_latency_timer_ms", lambda port, **kw: 16)
+    monkeypatch.setattr(_dxl_port, "read_latency_timer_ms", lambda port, **kw: 16)
     with DxlEmulator({20: "XM430-W350"}) as emu:
         handler = dxl.open_port_handler(emu.port, 57600, latency_ms=16, warn_latency=False)
         try:
