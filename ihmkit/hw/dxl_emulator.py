@@ -26,7 +26,8 @@ EEPROM writes with torque on are refused with an access error.
 Faults on request
 -----------------
 :meth:`DxlEmulator.drop_replies`, :meth:`~DxlEmulator.corrupt_replies`,
-:meth:`~DxlEmulator.truncate_replies`, :meth:`~DxlEmulator.set_hardware_error`,
+:meth:`~DxlEmulator.truncate_replies`, :meth:`~DxlEmulator.misaddress_replies`,
+:meth:`~DxlEmulator.set_hardware_error`,
 :meth:`~DxlEmulator.disconnect` (the pty closes, so the port vanishes) and
 :meth:`~DxlEmulator.reconnect` (a new pty, servos keep their state).
 """
@@ -154,6 +155,7 @@ class DxlEmulator:
         self._drop = 0
         self._corrupt = 0
         self._truncate = 0
+        self._misaddress = 0
         self.packets_received = 0
         """Instruction packets parsed so far (valid checksum), for tests."""
         self.reply_delay = float(reply_delay)
@@ -217,7 +219,7 @@ class DxlEmulator:
             raise ConfigurationError("emulator is closed")
         if self._thread is None:
             with self._lock:
-                self._drop = self._corrupt = self._truncate = 0
+                self._drop = self._corrupt = self._truncate = self._misaddress = 0
             self._start()
         return self._port
 
@@ -268,6 +270,11 @@ class DxlEmulator:
         with self._lock:
             self._truncate = int(n)
 
+    def misaddress_replies(self, n: int = 1) -> None:
+        """Send the next ``n`` replies from a wrong id (valid checksum), as crosstalk."""
+        with self._lock:
+            self._misaddress = int(n)
+
     def set_hardware_error(self, dxl_id: int, bits: int = 0x20) -> None:
         """Raise hardware error ``bits`` on a servo (default overload) and drop its torque."""
         with self._lock:
@@ -282,9 +289,9 @@ class DxlEmulator:
             servo.p1_error = 0
 
     def clear_faults(self) -> None:
-        """Cancel pending drop / corrupt / truncate requests."""
+        """Cancel pending drop / corrupt / truncate / misaddress requests."""
         with self._lock:
-            self._drop = self._corrupt = self._truncate = 0
+            self._drop = self._corrupt = self._truncate = self._misaddress = 0
 
     # --- server --------------------------------------------------------------------
     def _serve(self) -> None:
@@ -327,6 +334,9 @@ class DxlEmulator:
         if self._truncate > 0 and len(packet) > data_start + 1:
             self._truncate -= 1
             packet = self._shorten(packet, data_start)
+        if self._misaddress > 0:
+            self._misaddress -= 1
+            packet = self._readdress(packet)
         if self._corrupt > 0:
             self._corrupt -= 1
             packet[-1] ^= 0x5A
@@ -339,6 +349,12 @@ class DxlEmulator:
             return self._p2_packet(packet[4], body[1], params[:len(params) // 2])
         params = bytes(packet[5:-1])
         return self._p1_packet(packet[2], packet[4], params[:len(params) // 2])
+
+    def _readdress(self, packet: bytearray) -> bytearray:
+        if self.protocol == 2.0:
+            body = _unstuff(bytes(packet[7:-2]))
+            return self._p2_packet((packet[4] + 100) % 253, body[1], body[2:])
+        return self._p1_packet((packet[2] + 100) % 253, packet[4], bytes(packet[5:-1]))
 
     def _touch(self, now: float, dxl_id: int) -> None:
         for servo in self._servos.values():

@@ -151,6 +151,10 @@ def test_faults_drop_corrupt_truncate(port_factory):
         ph.readTx(port, 20, 132, 4)
         rx, result = ph.rxPacket(port, False)
         assert result == 0 and (rx[5] | rx[6] << 8) - 4 == 2  # valid CRC, 2 of 4 bytes
+        emu.misaddress_replies(1)
+        ph.readTx(port, 20, 132, 4)
+        rx, result = ph.rxPacket(port, False)
+        assert result == 0 and rx[4] == 120  # valid CRC, wrong id
         assert ph.ping(port, 20) == (1020, 0, 0)
 
 

@@ -245,6 +245,7 @@ FAULTS = {
     "drop": (lambda emu, n: emu.drop_replies(n), CommTimeoutError),
     "corrupt": (lambda emu, n: emu.corrupt_replies(n), ChecksumError),
     "truncate": (lambda emu, n: emu.truncate_replies(n), PacketError),
+    "misaddress": (lambda emu, n: emu.misaddress_replies(n), PacketError),
 }
 
 
@@ -307,7 +308,7 @@ def test_no_failed_read_returns_a_value(rig, clock, rng):
     truth = bus.read_positions()
     outcomes = set()
     for _ in range(25):
-        kind = rng.choice(["none", "drop", "corrupt", "truncate"])
+        kind = rng.choice(["none", "drop", "corrupt", "truncate", "misaddress"])
         n = int(rng.integers(0, 2 * bus.retries + 2))
         if kind != "none":
             FAULTS[kind][0](emu, n)
