@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from ihmkit._validation import check_array, check_scalar
-from ihmkit.errors import ConfigurationError, StaleFeedbackError
+from ihmkit.errors import ConfigurationError, DisconnectedError, StaleFeedbackError
 from ihmkit.hw.interfaces import StampedPose
 from ihmkit.state import Pose2D
 
@@ -110,6 +110,54 @@ class CameraIntrinsics:
     ) -> CameraIntrinsics:
         """Build from focal lengths and principal point, pixels."""
         return cls(np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]), distortion)
+
+    @classmethod
+    def from_opencv_file(
+        cls,
+        path: str,
+        matrix_key: str = "camera_matrix",
+        distortion_key: str = "distortion_coefficients",
+    ) -> CameraIntrinsics:
+        """Read a calibration saved with ``cv2.FileStorage`` (YAML, XML or JSON).
+
+        The key names default to those of OpenCV's calibration sample.
+
+        Raises
+        ------
+        ConfigurationError
+            If the file cannot be read or lacks either key.
+        """
+        import cv2
+
+        store = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+        try:
+            if not store.isOpened():
+                raise ConfigurationError(f"cannot read camera calibration {path!r}")
+            matrix = store.getNode(matrix_key).mat()
+            distortion = store.getNode(distortion_key).mat()
+        finally:
+            store.release()
+        if matrix is None or distortion is None:
+            raise ConfigurationError(
+                f"{path!r} needs matrices {matrix_key!r} and {distortion_key!r}"
+            )
+        return cls(matrix, np.ravel(distortion))
+
+    def save_opencv_file(
+        self,
+        path: str,
+        matrix_key: str = "camera_matrix",
+        distortion_key: str = "distortion_coefficients",
+    ) -> None:
+        """Write the intrinsics with ``cv2.FileStorage`` (format from the suffix)."""
+        import cv2
+
+        store = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+        try:
+            store.write(matrix_key, np.array(self.matrix))
+            store.write(distortion_key, np.array(self.distortion).reshape(1, -1))
+        finally:
+            store.release()
 
 
 @dataclass(frozen=True, slots=True)
@@ -310,6 +358,47 @@ class ArucoPoseSource:
         """Frames grabbed so far."""
         self.frames_without_pose = 0
         """Frames grabbed in which no known marker was found (or no frame came)."""
+
+    @classmethod
+    def open(
+        cls,
+        device: int | str,
+        setup: ArucoSetup,
+        *,
+        width: int | None = None,
+        height: int | None = None,
+        fps: float | None = None,
+        **kwargs: Any,
+    ) -> ArucoPoseSource:
+        """Open a camera (index or path, or a video file) with ``cv2.VideoCapture``.
+
+        ``width``, ``height`` and ``fps`` are requested from the driver when given;
+        the calibration in ``setup`` must be for the resolution actually delivered.
+        Other keyword arguments go to the constructor.
+
+        Raises
+        ------
+        DisconnectedError
+            If OpenCV cannot open ``device``.
+        """
+        import cv2
+
+        capture = cv2.VideoCapture(device)
+        if not capture.isOpened():
+            capture.release()
+            raise DisconnectedError(f"camera {device!r} could not be opened")
+        for prop, value in (
+            (cv2.CAP_PROP_FRAME_WIDTH, width),
+            (cv2.CAP_PROP_FRAME_HEIGHT, height),
+            (cv2.CAP_PROP_FPS, fps),
+        ):
+            if value is not None:
+                capture.set(prop, float(value))
+        try:
+            return cls(capture, setup, **kwargs)
+        except BaseException:
+            capture.release()
+            raise
 
     def _grab(self) -> np.ndarray | None:
         if hasattr(self._frames, "read"):

@@ -9,7 +9,7 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
-from ihmkit.errors import ConfigurationError, StaleFeedbackError  # noqa: E402
+from ihmkit.errors import ConfigurationError, DisconnectedError, StaleFeedbackError  # noqa: E402
 from ihmkit.hw.camera import (  # noqa: E402
     ArucoPoseSource,
     ArucoSetup,
@@ -281,3 +281,90 @@ def test_unknown_dictionary_name():
     cfg = ArucoSetup(INTRINSICS, MARKER, {7: np.eye(4)}, dictionary="DICT_NOPE")
     with pytest.raises(ConfigurationError, match="DICT_NOPE"):
         ArucoPoseSource(lambda: None, cfg)
+
+
+def distort(ideal, intrinsics, background=110):
+    """Resample a pinhole rendering as the lens with ``intrinsics.distortion`` sees it."""
+    us, vs = np.meshgrid(np.arange(WIDTH, dtype=np.float32), np.arange(HEIGHT, dtype=np.float32))
+    pixels = np.stack([us.ravel(), vs.ravel()], axis=1).reshape(-1, 1, 2)
+    ideal_at = cv2.undistortPoints(
+        pixels, intrinsics.matrix, intrinsics.distortion, P=intrinsics.matrix
+    ).reshape(HEIGHT, WIDTH, 2)
+    return cv2.remap(
+        ideal,
+        ideal_at[..., 0].astype(np.float32),
+        ideal_at[..., 1].astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=background,
+    )
+
+
+def hand_point_at_pixel(u, v):
+    """Where the pinhole ray through pixel (u, v) meets the hand plane z = 0."""
+    ray = CAMERA_TO_HAND[:3, :3] @ np.linalg.solve(INTRINSICS.matrix, [u, v, 1.0])
+    origin = CAMERA_TO_HAND[:3, 3]
+    point = origin - origin[2] / ray[2] * ray
+    return float(point[0]), float(point[1])
+
+
+def test_lens_distortion_is_corrected(rng):
+    lens = CameraIntrinsics(INTRINSICS.matrix, [-0.35, 0.12, 0.0, 0.0, 0.0])
+    with_lens = ArucoSetup(lens, MARKER, {7: MARKERS[7]}, CAMERA_TO_HAND, DICT)
+    pinhole = ArucoSetup(INTRINSICS, MARKER, {7: MARKERS[7]}, CAMERA_TO_HAND, DICT)
+    ignored, corrected = [], []
+    for _ in range(5):
+        # Out toward the image edges, where the lens bends most.
+        angle = rng.uniform(-math.pi, math.pi)
+        x, y = hand_point_at_pixel(320 + 190 * math.cos(angle), 240 + 130 * math.sin(angle))
+        theta = rng.uniform(-math.pi, math.pi)
+        hand_obj = transform(rot_z(theta), [x, y, 0.0])
+        image = distort(render(hand_obj), lens)
+        pose = estimate_object_poses(image, with_lens)[7]
+        corrected.append(math.hypot(pose.x - x, pose.y - y))
+        assert corrected[-1] < 1e-3
+        assert angle_error(pose.theta, theta) < math.radians(1.0)
+        naive = estimate_object_poses(image, pinhole)[7]
+        ignored.append(math.hypot(naive.x - x, naive.y - y))
+    # The coefficients are used: ignoring them is worse on average.
+    assert np.mean(ignored) > 1.5 * np.mean(corrected)
+
+
+def test_open_reads_a_video_file(tmp_path, rng):
+    (x, y, theta), hand_obj = random_object_pose(rng)
+    path = tmp_path / "frames.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (WIDTH, HEIGHT))
+    if not writer.isOpened():
+        pytest.skip("this OpenCV build cannot write MJPG video")
+    frame = cv2.cvtColor(render(hand_obj), cv2.COLOR_GRAY2BGR)
+    for _ in range(2):
+        writer.write(frame)
+    writer.release()
+    with ArucoPoseSource.open(str(path), setup(), clock=ManualClock()) as source:
+        assert source.update()
+        pose = source.latest().pose
+        assert math.hypot(pose.x - x, pose.y - y) < 1e-3  # through JPEG compression
+        assert source.update()
+        assert not source.update()  # end of the video: no frame, no new pose
+
+
+def test_open_missing_camera(tmp_path):
+    with pytest.raises(DisconnectedError, match="could not be opened"):
+        ArucoPoseSource.open(str(tmp_path / "no-such-camera.avi"), setup())
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".xml", ".json"])
+def test_intrinsics_file_round_trip(tmp_path, suffix):
+    lens = CameraIntrinsics.from_focal(812.5, 810.25, 319.5, 241.0, [-0.2, 0.05, 1e-3, -2e-3, 0.0])
+    path = tmp_path / f"camera{suffix}"
+    lens.save_opencv_file(str(path))
+    back = CameraIntrinsics.from_opencv_file(str(path))
+    np.testing.assert_allclose(back.matrix, lens.matrix)
+    np.testing.assert_allclose(back.distortion, lens.distortion)
+    with pytest.raises(ConfigurationError, match="needs matrices"):
+        CameraIntrinsics.from_opencv_file(str(path), matrix_key="K")
+
+
+def test_intrinsics_file_missing(tmp_path):
+    with pytest.raises(ConfigurationError, match="cannot read"):
+        CameraIntrinsics.from_opencv_file(str(tmp_path / "absent.yaml"))
