@@ -428,7 +428,7 @@ class DynamixelBus:
                 f"port {self.port_name} vanished during a transaction with "
                 f"{', '.join(self._describe(i) for i in ids)} ({err})", ids=ids, tries=1
             ) from err
-        except (IndexError, KeyError, TypeError, ValueError) as err:
+        except IndexError as err:  # the SDK indexes into short packets unchecked
             raise _Failure(PacketError, f"malformed status packet ({err!r})", ids) from err
         finally:
             # An exception (Ctrl-C included) mid-transaction leaves the SDK's busy flag set
