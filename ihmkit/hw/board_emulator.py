@@ -100,6 +100,10 @@ class BoardEmulator:
         Firmware name, version and serial number reported by ``ID`` and ``READY``.
     boot_time : float
         Seconds a reset keeps the board deaf before it prints ``READY``.
+    baudrate : float, optional
+        If given, model the wire: a reply leaves only after the request and the reply
+        would have crossed a UART at this rate (8N1, 10 bits a byte), one line after
+        another. A pty itself is instantaneous.
     clock : callable
         Monotonic clock, s.
 
@@ -119,8 +123,12 @@ class BoardEmulator:
         initial_separation: float = 0.05,
         identity: BoardIdentity = DEFAULT_IDENTITY,
         boot_time: float = 0.0,
+        baudrate: float | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
+        self.baudrate = (
+            None if baudrate is None else check_scalar("baudrate", baudrate, positive=True)
+        )
         self.switch_time = check_scalar("switch_time", switch_time, nonnegative=True)
         self.boot_time = check_scalar("boot_time", boot_time, nonnegative=True)
         self.gripper_fitted = bool(gripper)
@@ -143,6 +151,9 @@ class BoardEmulator:
         # Per finger: (due time, reply) of a surface change not yet confirmed.
         self._pending: dict[Finger, tuple[float, bytes]] = {}
         self._boot_until: float | None = None
+        self._outbox: list[tuple[float, bytes]] = []  # (time it has crossed the wire, line)
+        self._tx_free = 0.0  # when the modelled UART has sent its last byte
+        self._request_bytes = 0  # length of the request being served (wire model)
         self._power_up(self._clock())
 
         self._master, self._slave = os.openpty()
@@ -167,6 +178,7 @@ class BoardEmulator:
         self._pending.clear()
         self._rx.clear()
         self._rx_overflow = False
+        self._outbox = []
 
     @property
     def friction(self) -> dict[Finger, Friction]:
@@ -275,6 +287,7 @@ class BoardEmulator:
 
     def _next_wait(self, now: float) -> float:
         due = [t for t, _ in self._pending.values()]
+        due.extend(t for t, _ in self._outbox[:1])
         if self._boot_until is not None:
             due.append(self._boot_until)
         if not due:
@@ -289,7 +302,10 @@ class BoardEmulator:
             held = self._pending.get(finger)
             if held is not None and held[0] <= now:
                 del self._pending[finger]
+                self._request_bytes = 0
                 self._send_reply(held[1])
+        while self._outbox and self._outbox[0][0] <= now:
+            self._write(self._outbox.pop(0)[1])
 
     def _write(self, line: bytes) -> None:
         try:
@@ -312,7 +328,14 @@ class BoardEmulator:
             else:
                 cc = int(line[-3:-1], 16) ^ 0x5A
                 line = line[:-3] + f"{cc:02X}".encode("ascii") + b"\n"
-        self._write(line)
+        if self.baudrate is None:
+            self._write(line)
+            return
+        now = self._clock()
+        byte_time = 10.0 / self.baudrate
+        start = max(now + self._request_bytes * byte_time, self._tx_free)
+        self._tx_free = start + len(line) * byte_time
+        self._outbox.append((self._tx_free, line))
 
     def _receive(self, data: bytes, now: float) -> None:
         if self._boot_until is not None:
@@ -328,6 +351,7 @@ class BoardEmulator:
             line = bytes(self._rx[: nl + 1])
             del self._rx[: nl + 1]
             self.requests.append(line)
+            self._request_bytes = len(line)
             if self._rx_overflow or len(line) > MAX_LINE:
                 self._rx_overflow = False
                 self._send_reply(encode_error(UNSOLICITED_SEQ, ErrorCode.OVERFLOW))

@@ -73,6 +73,15 @@ def test_open_handshakes_and_identifies(board):
     assert 0.0 < rtt < REPLY
 
 
+def test_emulated_wire_time():
+    # "1 PING *F7\n" (11 bytes) out and "1 OK *92\n" (9 bytes) back at 57600 baud, 8N1.
+    wire = (11 + 9) * 10 / 57600
+    with BoardEmulator(baudrate=57600) as emu:
+        with SerialBoard.open(emu.port, reply_timeout=REPLY, port_lister=list) as b:
+            rtts = [b.ping() for _ in range(5)]
+    assert min(rtts) >= 0.95 * wire
+
+
 def test_friction_set_and_confirm(board, emu):
     assert board.read_friction() == {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.HIGH}
     start = time.monotonic()
