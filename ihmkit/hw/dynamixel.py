@@ -30,6 +30,7 @@ re-exported here.
 
 from __future__ import annotations
 
+import inspect
 import os
 import threading
 import time
@@ -228,6 +229,10 @@ class DynamixelBus:
 
             packet_handler = dynamixel_sdk.PacketHandler(self.protocol)
         self._ph = packet_handler
+        # dynamixel-sdk 3.8+ added a fast_option argument to the Protocol 2.0 rxPacket
+        # and syncReadTx; older releases (3.7.x) take one argument fewer.
+        self._sdk_fast_option = _takes(getattr(packet_handler, "rxPacket", None),
+                                       "fast_option")
         motors = tuple(motors)
         if not motors:
             raise ConfigurationError("a DynamixelBus needs at least one motor")
@@ -510,12 +515,18 @@ class DynamixelBus:
             return bool(error & _P2_ALERT)
         return bool(error & ~_P1_CHECKSUM_BIT & 0x7F)
 
+    def _rx_packet(self) -> tuple[Any, int]:
+        """One status packet off the wire (the SDK's rxPacket, any SDK version)."""
+        if self._sdk_fast_option:
+            return self._ph.rxPacket(self._port, False)
+        return self._ph.rxPacket(self._port)
+
     def _read_raw(self, m: MotorConfig, address: int, size: int) -> tuple[bytes, int]:
         ph, port = self._ph, self._port
         result = ph.readTx(port, m.id, address, size)
         if result != _COMM_SUCCESS:
             raise _comm_failure(result, (m.id,))
-        rx, result = ph.rxPacket(port, False) if self.protocol == 2.0 else ph.rxPacket(port)
+        rx, result = self._rx_packet()
         return self._check_status(rx, result, m.id, size)
 
     def _read(self, m: MotorConfig, field: str, *, tries: int | None = None,
@@ -558,13 +569,14 @@ class DynamixelBus:
         ids = [m.id for m in motors]
 
         def op() -> dict[int, tuple[bytes, int]]:
+            extra = (False,) if self._sdk_fast_option else ()  # dynamixel-sdk >= 3.8
             result = self._ph.syncReadTx(self._port, fld.address, fld.size, ids, len(ids),
-                                         False)
+                                         *extra)
             if result != _COMM_SUCCESS:
                 raise _comm_failure(result, tuple(ids))
             out = {}
             for dxl_id in ids:
-                rx, result = self._ph.rxPacket(self._port, False)
+                rx, result = self._rx_packet()
                 out[dxl_id] = self._check_status(rx, result, dxl_id, fld.size, ids)
             return out
 
@@ -1014,6 +1026,14 @@ class DynamixelBus:
         state = "closed" if self._closed else "open"
         motors = ", ".join(f"{m.name}={m.id}" for m in self._motors.values())
         return f"DynamixelBus({self.port_name!r}, protocol={self.protocol}, [{motors}], {state})"
+
+
+def _takes(fn: Any, parameter: str) -> bool:
+    """Whether callable ``fn`` has a parameter called ``parameter``."""
+    try:
+        return parameter in inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 def _check_tries(name: str, value: int) -> int:

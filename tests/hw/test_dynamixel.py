@@ -574,3 +574,22 @@ def test_protocol1_wheel_mode_velocity(p1_rig, clock):
     assert bus.read_velocities(["left"])["left"] == pytest.approx(-0.5, abs=0.02)
     with pytest.raises(ConfigurationError, match="no current"):
         bus.set_operating_mode("left", OperatingMode.CURRENT)
+
+
+def test_works_with_pre_3_8_sdk_signatures(clock):
+    import dynamixel_sdk as sdk
+
+    class OldProtocol2(sdk.Protocol2PacketHandler):
+        """dynamixel-sdk 3.7.x: rxPacket(port), syncReadTx without fast_option."""
+
+        def rxPacket(self, port, *compat):  # noqa: N802 - SDK name
+            return super().rxPacket(port, False)
+
+        def syncReadTx(self, port, start, length, param, param_length, *compat):  # noqa: N802
+            assert not compat, "ihmkit passed fast_option to an old SDK"
+            return super().syncReadTx(port, start, length, param, param_length, False)
+
+    with DxlEmulator({20: "XM430-W350", 21: "XM430-W350"}, clock=clock) as emu:
+        handler = dxl.open_port_handler(emu.port, BAUD, latency_ms=LATENCY_MS)
+        with DynamixelBus(handler, X_MOTORS, packet_handler=OldProtocol2()) as bus:
+            assert bus.read_positions() == pytest.approx({"left": 0.0, "right": 0.1})
