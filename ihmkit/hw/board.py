@@ -192,6 +192,16 @@ class SerialBoard:
     resets : int
         ``READY`` banners seen since the driver was built (each one is a board reset:
         both surfaces are back at their power-up setting, HIGH).
+
+    Notes
+    -----
+    Time bounds with the defaults: a board that stops answering raises
+    :class:`~ihmkit.errors.CommTimeoutError` after ``tries * reply_timeout`` = 0.15 s
+    (plus ``switch_timeout`` per try for :meth:`set_friction`); an unplugged adapter
+    raises :class:`~ihmkit.errors.DisconnectedError` on the first read or write after
+    it vanished, without retries (a few ms), so a 100 Hz loop sees it within a tick.
+    A transaction at 57600 baud takes about 4 ms (``PING``) to 6 ms (``GQ``) of wire
+    time plus the USB adapter's latency (set the FTDI latency timer to 1 ms).
     """
 
     def __init__(

@@ -250,8 +250,10 @@ def estimate_marker_transforms(
 
     det = _make_detector(setup) if detector is None else detector
     img = np.asarray(image)
-    if img.ndim == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+    if img.ndim == 3 and img.shape[2] in (3, 4):
+        img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
+    elif img.ndim != 2:
+        raise ConfigurationError(f"image must be grey (h, w) or BGR(A) (h, w, 3|4): {img.shape}")
     corners, ids, _rejected = det.detectMarkers(img)
     out: dict[int, np.ndarray] = {}
     if ids is None:

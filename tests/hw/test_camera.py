@@ -189,9 +189,12 @@ def test_unknown_marker_is_ignored(rng):
 
 def test_colour_frames_are_accepted(rng):
     (x, y, _), hand_obj = random_object_pose(rng)
-    bgr = cv2.cvtColor(render(hand_obj), cv2.COLOR_GRAY2BGR)
-    pose = estimate_object_poses(bgr, setup())[7]
-    assert math.hypot(pose.x - x, pose.y - y) < 1e-3
+    for code in (cv2.COLOR_GRAY2BGR, cv2.COLOR_GRAY2BGRA):
+        colour = cv2.cvtColor(render(hand_obj), code)
+        pose = estimate_object_poses(colour, setup())[7]
+        assert math.hypot(pose.x - x, pose.y - y) < 1e-3
+    with pytest.raises(ConfigurationError, match="image must be"):
+        estimate_object_poses(np.zeros((4, 4, 2), dtype=np.uint8), setup())
 
 
 def test_camera_goes_stale(rng):
