@@ -132,7 +132,7 @@ def run_doctor(port: str, *, bauds: Sequence[int] = DOCTOR_BAUDS,
                 out(f"  {error}")
                 advice.append("close the program holding the port (Dynamixel Wizard, "
                               "another ihmkit, a serial monitor): `fuser " + real + "`")
-                return _finish(out, advice, found_any)
+                return _finish(out, advice, found_any, port)
             except ConfigurationError as error:
                 out(f"  {baud} baud: skipped ({error})")
                 break
@@ -141,7 +141,7 @@ def run_doctor(port: str, *, bauds: Sequence[int] = DOCTOR_BAUDS,
                 if "permission" in str(error):
                     advice.append("add yourself to the dialout group: sudo usermod -aG "
                                   "dialout $USER, then log out and back in")
-                return _finish(out, advice, found_any)
+                return _finish(out, advice, found_any, port)
             shown = ", ".join(f"{i} {m}" for i, m in found.items()) or "nothing"
             out(f"  {baud:>7} baud, protocol {protocol}: {shown}")
             if found:
@@ -150,15 +150,16 @@ def run_doctor(port: str, *, bauds: Sequence[int] = DOCTOR_BAUDS,
                 if unknown:
                     advice.append(f"ids {unknown} are models ihmkit has no control table for")
                 if stop_at_first:
-                    return _finish(out, advice, found_any)
-    return _finish(out, advice, found_any)
+                    return _finish(out, advice, found_any, port)
+    return _finish(out, advice, found_any, port)
 
 
-def _finish(out: Printer, advice: list[str], found: list[tuple[int, float, dict[int, str]]]
-            ) -> int:
+def _finish(out: Printer, advice: list[str], found: list[tuple[int, float, dict[int, str]]],
+            port: str = "PORT") -> int:
     if found:
         for baud, protocol, servos in found:
             out(f"found: {len(servos)} servo(s) at {baud} baud on protocol {protocol}")
+            out(f"use: DynamixelBus.open({port!r}, {baud}, motors, protocol={protocol})")
     else:
         advice.append("no servo answered: check the servo power supply (12 V for XM430 / "
                       "MX-28, 12-18 V for RX; USB does not power servos), the cable (3-pin "
