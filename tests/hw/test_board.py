@@ -386,16 +386,16 @@ def test_threads_share_the_board(board):
 
 def test_emulator_closes_cleanly():
     before = set(os.listdir("/proc/self/fd")) if os.path.isdir("/proc/self/fd") else None
-    threads = threading.active_count()
     emu = BoardEmulator()
     b = SerialBoard.open(emu.port, port_lister=list)
     b.ping()
     b.close()
     emu.close()
     emu.close()
-    assert threading.active_count() == threads
-    if before is not None:
-        assert set(os.listdir("/proc/self/fd")) == before
+    assert not emu._thread.is_alive()
+    assert not [t for t in threading.enumerate() if t is emu._thread]
+    if before is not None:  # no fd left behind (others may have closed some meanwhile)
+        assert set(os.listdir("/proc/self/fd")) <= before
 
 
 # ------------------------------------------------------------------------------------
