@@ -356,12 +356,15 @@ class DxlEmulator:
             return self._p2_packet((packet[4] + 100) % 253, body[1], body[2:])
         return self._p1_packet((packet[2] + 100) % 253, packet[4], bytes(packet[5:-1]))
 
-    def _touch(self, now: float, dxl_id: int) -> None:
+    def _touch(self, now: float, dxl_id: int, inst: int) -> None:
         for servo in self._servos.values():
             servo.advance(now)
+        # A unicast packet reaches its servo; of a broadcast, sync read / sync write
+        # reach only the ids they list (their handlers mark those), ping / write all.
         if dxl_id == _BROADCAST:
-            for servo in self._servos.values():
-                servo.last_comm = now
+            if inst in (_INST_PING, _INST_WRITE):
+                for servo in self._servos.values():
+                    servo.last_comm = now
         elif dxl_id in self._servos:
             self._servos[dxl_id].last_comm = now
 
@@ -409,7 +412,7 @@ class DxlEmulator:
 
     def _handle_p2(self, dxl_id: int, inst: int, params: bytes, replies: bytearray) -> None:
         now = self._clock()
-        self._touch(now, dxl_id)
+        self._touch(now, dxl_id, inst)
         servo = self._servos.get(dxl_id)
         if inst == _INST_PING:
             targets = list(self._servos.values()) if dxl_id == _BROADCAST else [servo]
@@ -504,7 +507,7 @@ class DxlEmulator:
 
     def _handle_p1(self, dxl_id: int, inst: int, params: bytes, replies: bytearray) -> None:
         now = self._clock()
-        self._touch(now, dxl_id)
+        self._touch(now, dxl_id, inst)
         servo = self._servos.get(dxl_id)
         if inst == _INST_PING and servo is not None:
             self._reply_p1(replies, servo, 0)
@@ -528,6 +531,7 @@ class DxlEmulator:
             for i in range(0, len(body) - chunk + 1, chunk):
                 target = self._servos.get(body[i])
                 if target is not None:
+                    target.last_comm = now
                     target.write(address, body[i + 1:i + chunk])
         elif servo is not None:
             self._reply_p1(replies, servo, _P1_ERR_INSTRUCTION)

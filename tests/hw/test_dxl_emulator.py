@@ -238,3 +238,20 @@ def test_rejects_bad_configuration():
         DxlEmulator({1: "RX-28"}, protocol=2.0)
     with pytest.raises(ConfigurationError):
         DxlEmulator({1: "XM430-W350"}, protocol=3.0)
+
+
+def test_watchdog_fed_only_by_packets_that_reach_the_servo(clock, port_factory):
+    with DxlEmulator({20: "XM430-W350", 21: "XM430-W350"}, clock=clock) as emu:
+        port = port_factory(emu)
+        ph = sdk.PacketHandler(2.0)
+        ph.write1ByteTxRx(port, 20, 11, 1)
+        ph.write1ByteTxRx(port, 20, 98, 5)
+        ph.write1ByteTxRx(port, 20, 64, 1)
+        ph.write4ByteTxRx(port, 20, 104, 50)
+        read = sdk.GroupSyncRead(port, ph, 132, 4)
+        read.addParam(21)  # only the other servo is polled
+        for _ in range(10):
+            clock.advance(0.03)
+            assert read.txRxPacket() == 0
+        assert emu.register(20, "bus_watchdog") == 0xFF
+        assert emu.register(21, "bus_watchdog") == 0
