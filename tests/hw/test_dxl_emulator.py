@@ -253,5 +253,5 @@ def test_watchdog_fed_only_by_packets_that_reach_the_servo(clock, port_factory):
         for _ in range(10):
             clock.advance(0.03)
             assert read.txRxPacket() == 0
-        assert emu.register(20, "bus_watchdog") == 0xFF
+        assert emu.register(20, "bus_watchdog") == -1  # tripped (0xFF, signed)
         assert emu.register(21, "bus_watchdog") == 0
