@@ -20,6 +20,7 @@ USB serial number.
 from __future__ import annotations
 
 import errno
+import os
 import sys
 import threading
 import time
@@ -279,6 +280,34 @@ class SerialBoard:
             raise
         return board
 
+    @classmethod
+    def open_usb(
+        cls,
+        usb_serial: str,
+        baudrate: int = DEFAULT_BAUDRATE,
+        *,
+        port_lister: PortLister | None = None,
+        **kwargs: Any,
+    ) -> SerialBoard:
+        """Open the board behind the USB adapter with serial number ``usb_serial``.
+
+        The path is looked up with ``port_lister`` (``serial.tools.list_ports`` by
+        default), so it does not matter which ``ttyUSB``/``ttyACM`` index it got.
+        Other keyword arguments go to :meth:`open`.
+
+        Raises
+        ------
+        DisconnectedError
+            If no adapter with that serial number is plugged in.
+        """
+        lister = _default_port_lister if port_lister is None else port_lister
+        found = [
+            info.device for info in lister() if getattr(info, "serial_number", None) == usb_serial
+        ]
+        if not found:
+            raise DisconnectedError(f"no serial adapter with USB serial number {usb_serial!r}")
+        return cls.open(found[0], baudrate, usb_serial=usb_serial, port_lister=lister, **kwargs)
+
     @property
     def port(self) -> Any:
         """The port object in use (replaced by :meth:`reconnect`)."""
@@ -459,10 +488,11 @@ class SerialBoard:
             port.timeout = _POLL
 
     def _serial_number_of(self, path: str) -> str | None:
+        real = os.path.realpath(path)  # /dev/serial/by-id/... is a symlink
         try:
             for info in self._port_lister():
-                if info.device == path:
-                    return info.serial_number
+                if os.path.realpath(info.device) == real:
+                    return getattr(info, "serial_number", None)
         except (ImportError, OSError):
             return None
         return None

@@ -285,6 +285,18 @@ def test_reconnect_by_usb_serial_number(emu):
             assert replugged.friction[Finger.RIGHT] is Friction.LOW
 
 
+def test_open_by_usb_serial_number(emu, tmp_path):
+    link = tmp_path / "usb-FTDI_FT232R_A10KX9ZQ-if00-port0"  # like /dev/serial/by-id/
+    link.symlink_to(emu.port)
+    ports = [PortInfo("/dev/ttyS0", None), PortInfo(emu.port, "A10KX9ZQ")]
+    with SerialBoard.open_usb("A10KX9ZQ", port_lister=lambda: list(ports)) as b:
+        assert b.port.port == emu.port and b.usb_serial == "A10KX9ZQ"
+    with SerialBoard.open(str(link), port_lister=lambda: list(ports)) as b:
+        assert b.usb_serial == "A10KX9ZQ"  # found through the symlink
+    with pytest.raises(DisconnectedError, match="NOPE"):
+        SerialBoard.open_usb("NOPE", port_lister=lambda: list(ports))
+
+
 def test_reconnect_needs_a_serial_number(board):
     assert board.usb_serial is None  # a pty has none
     with pytest.raises(ConfigurationError):
