@@ -98,6 +98,7 @@ def open_serial_port(
     baudrate: int = DEFAULT_BAUDRATE,
     *,
     exclusive: bool = True,
+    dtr: bool = False,
     serial_factory: Callable[[], Any] | None = None,
 ) -> Any:
     """Open ``path`` as a ``serial.Serial`` without resetting an Arduino-class board.
@@ -118,6 +119,10 @@ def open_serial_port(
         Line rate, baud.
     exclusive : bool
         Take an exclusive lock (POSIX ``flock``) so that no second process shares it.
+    dtr : bool
+        DTR level to open with. Keep False for boards with a USB-serial chip (Uno,
+        Nano, Mega: DTR pulses their RESET). Native-USB boards (Leonardo, Micro)
+        do not reset on DTR but send nothing until the host asserts it: use True.
     serial_factory : callable, optional
         Builds the unopened port object (default ``serial.Serial``); for tests.
 
@@ -139,7 +144,7 @@ def open_serial_port(
     port.timeout = _POLL
     port.write_timeout = 1.0  # a board that stops reading must not block us for ever
     port.exclusive = exclusive
-    port.dtr = False
+    port.dtr = bool(dtr)
     port.rts = False
     try:
         port.open()
@@ -253,6 +258,7 @@ class SerialBoard:
         usb_serial: str | None = None,
         handshake_timeout: float | None = 3.0,
         exclusive: bool = True,
+        dtr: bool = False,
         serial_factory: Callable[[], Any] | None = None,
         port_lister: PortLister | None = None,
         **kwargs: Any,
@@ -261,12 +267,14 @@ class SerialBoard:
 
         ``usb_serial`` defaults to the serial number that ``port_lister`` reports for
         ``path`` (none for a pty). ``handshake_timeout=None`` skips the handshake.
-        Other keyword arguments go to the constructor.
+        ``exclusive``, ``dtr`` and ``serial_factory`` go to :func:`open_serial_port`
+        (``dtr=True`` for native-USB boards such as the Leonardo), the other keyword
+        arguments to the constructor.
         """
 
         def opener(device: str) -> Any:
             return open_serial_port(
-                device, baudrate, exclusive=exclusive, serial_factory=serial_factory
+                device, baudrate, exclusive=exclusive, dtr=dtr, serial_factory=serial_factory
             )
 
         port = opener(path)

@@ -3,6 +3,7 @@
 import os
 import shutil
 import subprocess
+import sys
 import termios
 import threading
 import time
@@ -316,6 +317,8 @@ def test_open_does_not_reset_the_board(emu):
         cflag = termios.tcgetattr(b.port.fileno())[2]
         assert cflag & termios.HUPCL == 0  # closing will not drop DTR either
     assert emu.resets == 0
+    with SerialBoard.open(emu.port, dtr=True, serial_factory=RecordingSerial, port_lister=list):
+        assert seen["dtr"] is True  # native-USB boards need DTR to send
 
 
 def test_port_is_exclusive(board, emu):
@@ -539,3 +542,15 @@ def test_driver_runs_the_sketch(firmware):
         # (No assertion on error_counts: the READY banner can be cut in half by the
         # input flush of open(), and a starved sketch process can miss a reply
         # deadline on a loaded machine; both are retried.)
+
+
+def test_importing_the_board_modules_loads_no_serial_or_cv2():
+    code = (
+        "import sys, ihmkit, ihmkit.hw.board, ihmkit.hw.board_emulator, "
+        "ihmkit.hw.board_protocol, ihmkit.hw.camera; "
+        "print(sorted({'serial', 'cv2'} & set(sys.modules)))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert out.stdout.strip() == "[]"

@@ -322,7 +322,8 @@ void setup() {
   gripperLastMs = millis();
   stepGripper();
 #if defined(USBCON)
-  // Native-USB boards (Leonardo, Micro): give the host a moment to open the port.
+  // Native-USB boards (Leonardo, Micro): they send nothing until the host asserts
+  // DTR (open with SerialBoard.open(..., dtr=True)); wait a moment for it.
   unsigned long start = millis();
   while (!Serial && millis() - start < 2000) {
   }
