@@ -593,3 +593,29 @@ def test_works_with_pre_3_8_sdk_signatures(clock):
         handler = dxl.open_port_handler(emu.port, BAUD, latency_ms=LATENCY_MS)
         with DynamixelBus(handler, X_MOTORS, packet_handler=OldProtocol2()) as bus:
             assert bus.read_positions() == pytest.approx({"left": 0.0, "right": 0.1})
+
+
+def test_open_warns_on_high_latency_timer_and_uses_it(monkeypatch, clock):
+    monkeypatch.setattr(_dxl_port, "read_latency_timer_ms", lambda port, **kw: 16)
+    with DxlEmulator({20: "XM430-W350", 21: "XM430-W350"}, clock=clock) as emu:
+        with pytest.warns(LatencyTimerWarning, match="latency timer is 16 ms"):
+            bus = DynamixelBus.open(emu.port, BAUD, X_MOTORS)
+        try:
+            assert bus._port.latency_ms == 16.0  # the reply window follows the adapter
+        finally:
+            bus.close()
+
+
+def test_adapter_found_by_serial_number(monkeypatch):
+    from types import SimpleNamespace
+
+    from serial.tools import list_ports
+
+    ports = [SimpleNamespace(device="/dev/ttyUSB3", serial_number="FT4NQ3A1"),
+             SimpleNamespace(device="/dev/ttyACM0", serial_number=None)]
+    monkeypatch.setattr(list_ports, "comports", lambda: ports)
+    assert dxl.find_port_by_serial("FT4NQ3A1") == "/dev/ttyUSB3"
+    assert dxl.adapter_serial_number("/dev/ttyUSB3") == "FT4NQ3A1"
+    assert dxl.adapter_serial_number("/dev/ttyACM0") is None
+    with pytest.raises(DisconnectedError, match="FT000"):
+        dxl.find_port_by_serial("FT000")
