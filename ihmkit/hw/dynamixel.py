@@ -127,7 +127,14 @@ class DynamixelBus:
     all or nothing: every configured id must answer with its configured model, or the
     port is closed and the error names what was expected and what was found. Each
     motor is then put in its default mode (current-based position on the X series,
-    joint mode on Protocol 1.0) with its goal current at its ``current_limit``.
+    joint mode on Protocol 1.0); on the X series its Current Limit register (EEPROM,
+    written only when it differs) and its goal current are set to ``current_limit``.
+    A motor reporting a hardware error makes connecting fail unless
+    ``reboot_faulted``.
+
+    Use it as a context manager: leaving the ``with`` block, normally or by any
+    exception (``KeyboardInterrupt`` included), applies :attr:`end_policy` motor by
+    motor and closes the port.
 
     Parameters
     ----------
@@ -138,6 +145,8 @@ class DynamixelBus:
         The servos, with unique names and ids, all speaking ``protocol``.
     protocol : float
         ``2.0`` (X series) or ``1.0`` (MX / RX series).
+    packet_handler : dynamixel_sdk packet handler, optional
+        Default ``dynamixel_sdk.PacketHandler(protocol)``.
     retries : int
         Tries of each read or plain write before it raises (at least 1).
     safety_retries : int, optional
@@ -171,6 +180,15 @@ class DynamixelBus:
         Sleep function (injected in simulation).
     connect : bool
         Ping and configure the motors now (default True).
+
+    Examples
+    --------
+    >>> motors = [MotorConfig("left", 20, "XM430-W350", position_limits=(-1.0, 1.0)),
+    ...           MotorConfig("right", 21, "XM430-W350", direction=-1)]
+    >>> with DynamixelBus.open("/dev/ttyUSB0", 57600, motors) as bus:  # doctest: +SKIP
+    ...     bus.set_torque(True)
+    ...     bus.write_goal_positions({"left": 0.3, "right": -0.2})
+    ...     bus.read_positions()
     """
 
     def __init__(
