@@ -190,6 +190,9 @@ class SerialBoard:
         the current port's baud rate).
     clock : callable
         Monotonic clock for deadlines, s.
+    sleep : callable
+        ``sleep(seconds)`` used between polls (a surface still moving, an adapter
+        not yet plugged back in).
 
     Attributes
     ----------
@@ -222,6 +225,7 @@ class SerialBoard:
         port_lister: PortLister | None = None,
         port_opener: Callable[[str], Any] | None = None,
         clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
     ) -> None:
         if not isinstance(tries, int) or tries < 1:
             raise ConfigurationError(f"tries must be an int >= 1, got {tries!r}")
@@ -235,6 +239,7 @@ class SerialBoard:
         self._port_lister = _default_port_lister if port_lister is None else port_lister
         self._port_opener = port_opener
         self._clock = clock
+        self._sleep = sleep
         self._lock = threading.RLock()
         self._seq = 0
         self._recent: deque[int] = deque(maxlen=_RECENT)
@@ -364,7 +369,7 @@ class SerialBoard:
                 raise CommTimeoutError(
                     f"friction surface(s) {names} still moving after {self.switch_timeout} s"
                 )
-            time.sleep(min(0.02, self.switch_timeout))
+            self._sleep(min(0.02, self.switch_timeout))
 
     def command_separation(self, separation: float) -> None:
         """Command the gripper's finger separation, m (the board moves at its speed limit)."""
@@ -464,7 +469,7 @@ class SerialBoard:
                         f"no serial adapter with USB serial number {self.usb_serial!r} "
                         f"appeared within {timeout} s"
                     )
-                time.sleep(0.05)
+                self._sleep(0.05)
             self._close_port()
             opener = self._port_opener or self._default_opener
             self._port = opener(device)
