@@ -554,3 +554,15 @@ def test_importing_the_board_modules_loads_no_serial_or_cv2():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
     )
     assert out.stdout.strip() == "[]"
+
+
+def test_board_check_example_runs_on_the_emulator(capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("board_check", FIRMWARE / "board_check.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--emulate", "--gripper", "--switch-time", "0.01"]) == 0
+    out = capsys.readouterr().out
+    assert "board: ihmkit_board 1.0.0" in out
+    assert "surfaces: left high, right high" in out
