@@ -11,11 +11,12 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from types import SimpleNamespace
 
 import pytest
 
 from ihmkit.kinematics import Polygon, VFGrasp, VFHand, rotate
-from ihmkit.search import VFPlanner, best_first_search
+from ihmkit.search import ACTIONS, VFPlanner, best_first_search
 from ihmkit.state import FingerSpaceState as S
 
 QUERIES = {
@@ -41,6 +42,7 @@ def planner_1mm():
 def check_plan(planner, plan, start, goal):
     g, res = planner.grasp, planner.lattice.resolution
     assert plan.states[0] == start and plan.states[-1] == goal
+    assert len(plan.states) == len(plan.actions) + 1
     for a, s, t in zip(plan.actions, plan.states, plan.states[1:], strict=False):
         if a.startswith("rotate"):
             want = rotate(g, s, a.split("_")[1])
@@ -63,6 +65,15 @@ def test_ms_per_query(benchmark, planner, query):
     benchmark.extra_info["switches"] = plan.switches
 
 
+def check_path(planner, res, query="detour"):
+    """Validate a raw search result as a plan of the query."""
+    lat = planner.lattice
+    plan = SimpleNamespace(
+        states=[lat.state(n) for n in res.path], actions=[ACTIONS[a] for a in res.actions]
+    )
+    check_plan(planner, plan, *QUERIES[query])
+
+
 def _search_inputs(planner, query):
     start, goal = QUERIES[query]
     lat = planner.lattice
@@ -74,7 +85,8 @@ def _search_inputs(planner, query):
 def test_throughput_ihmkit(benchmark, planner):
     s, g, h = _search_inputs(planner, "detour")
     res = benchmark(planner.lattice.searcher.run, s, g, h, epsilon=1.0, beta=1.0)
-    assert res.found and res.path[-1] == g
+    assert res.found
+    check_path(planner, res)
     benchmark.extra_info["expansions"] = res.expansions
     if benchmark.stats is not None:
         benchmark.extra_info["expansions_per_s"] = res.expansions / benchmark.stats.stats.mean
@@ -85,7 +97,8 @@ def test_throughput_generic_core(benchmark, planner):
     s, g, h = _search_inputs(planner, "detour")
     succ = planner.lattice.successors.__getitem__
     res = benchmark(best_first_search, s, succ, g.__eq__, h.__getitem__, epsilon=1.0, beta=1.0)
-    assert res.found and res.path[-1] == g
+    assert res.found
+    check_path(planner, res)
     benchmark.extra_info["expansions"] = res.expansions
 
 
@@ -95,7 +108,9 @@ def test_throughput_baseline(benchmark, planner):
     cost, expansions, path = benchmark(baseline_plan, planner, start, goal, 1.0, 1.0)
     ours = planner.plan(start, goal, epsilon=1.0, beta=1.0)
     assert math.isclose(cost, ours.cost, abs_tol=1e-9)  # both optimal
-    assert path[-1] == planner.lattice.index(goal)
+    assert path[0] == planner.lattice.index(start) and path[-1] == planner.lattice.index(goal)
+    for a, b in zip(path, path[1:], strict=False):
+        assert b in {child for child, _, _ in planner.lattice.successors[a]}
     benchmark.extra_info["expansions"] = expansions
     if benchmark.stats is not None:
         benchmark.extra_info["expansions_per_s"] = expansions / benchmark.stats.stats.mean

@@ -69,8 +69,7 @@ def test_plan_json_has_the_documented_fields(capsys):
 
 def test_plan_other_objects(capsys):
     assert (
-        main("plan --object hexagon:0.0125 --start 0.08,0.09,0 --goal 0.1,0.1,0 --json".split())
-        == 0
+        main("plan --object hexagon:0.012 --start 0.08,0.09,0 --goal 0.1,0.1,0 --json".split()) == 0
     )
     assert json.loads(capsys.readouterr().out)["found"]
     assert (
@@ -97,6 +96,10 @@ def test_compare_prints_the_four_searches_and_plots(tmp_path, capsys):
         ("plan --start 0.075,0.075", "must be d_left,d_right,orientation_deg"),
         ("plan --epsilon 0.5", "epsilon must be >= 1"),
         ("plan --max-expansions 5", "max_expansions=5 reached"),
+        ("plan --object hexagon:0.0125", "not multiples of the 1 mm resolution"),
+        ("plan --plot x.png", "add --compare"),
+        ("plan --compare --plot /nonexistent/dir/x.png", "cannot write the plot"),
+        ("plan --anytime 0", "time_budget must be > 0"),
     ],
 )
 def test_bad_input_is_a_clear_error(argv, message, capsys):
@@ -108,6 +111,19 @@ def test_no_path_as_json(capsys):
     assert main("plan --max-expansions 5 --json".split()) == 1
     d = json.loads(capsys.readouterr().out)
     assert d["found"] is False and d["reason"] == "max_expansions"
+
+
+def test_snap_rotations_flag(capsys):
+    argv = "plan --object hexagon:0.0125 --start 0.08,0.09,0 --goal 0.1,0.1,0 --snap-rotations"
+    assert main(argv.split()) == 0
+    assert "via points" in capsys.readouterr().out
+
+
+def test_anytime_json_is_one_object(capsys):
+    assert main("plan --anytime 2 --beta 1 --json".split()) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["found"] and d["improvements"][-1]["bound"] == 1.0
+    assert d["improvements"][-1]["cost"] == d["cost"]
 
 
 def test_anytime_prints_improvements(capsys):

@@ -2,7 +2,7 @@
 
 Closure with the object flat on the left finger (REFERENCE.md section 1)::
 
-    d_L u_L + t_V u_L + (f_w + n_V) n_L  ==  (w_p, 0) + d_R u_R + f_w m_R
+    (d_L + t_V) u_L + (f_w + n_V) n_L  ==  (w_p, 0) + d_R u_R + f_w m_R
 
 The contact corner ``V`` turns rigidly with the left finger at radius
 ``r1 = |(d_L + t_V, f_w + n_V)|`` and must lie at ``r2 = |(d_R, f_w)|`` from the
@@ -24,9 +24,10 @@ from ihmkit.kinematics._hand import VFHand
 from ihmkit.kinematics._polygon import Polygon
 from ihmkit.state import Finger, FingerSpaceState, Pose2D, wrap_angle
 
-__all__ = ["Closure", "VFGrasp", "as_finger"]
+__all__ = ["Closure", "VFGrasp", "as_finger", "law_of_cosines"]
 
 _TWO_PI = 2.0 * math.pi
+_EPS = 1e-12
 
 
 def as_finger(value) -> Finger:
@@ -39,12 +40,30 @@ def as_finger(value) -> Finger:
         raise InfeasibleStateError(f"flat_on must be 'left' or 'right', got {value!r}") from err
 
 
+def law_of_cosines(r1, r2, w):
+    """Angle at the joint that holds ``r1`` in the triangle of sides ``r1``, ``r2``, ``w``.
+
+    Returns ``(angle, closes)``: the angle in rad (NaN where the triangle does not
+    close) and where ``|r1 - r2| <= w <= r1 + r2``. Vectorised.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = (r1 * r1 + w * w - r2 * r2) / (2.0 * r1 * w)
+        closes = np.abs(c) <= 1.0
+        return np.where(closes, np.arccos(np.clip(c, -1.0, 1.0)), np.nan), closes
+
+
+def _wrap(theta):
+    """Vectorised :func:`ihmkit.state.wrap_angle`: to ``(-pi, pi]``."""
+    return math.pi - np.remainder(math.pi - theta, _TWO_PI)
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class Closure:
     """Solution of the closure over an array of states (all fields share one shape).
 
     ``theta_left`` / ``theta_right`` are NaN where ``solvable`` is False.
-    ``feasible`` adds the contact range and the finger angle limits.
+    ``feasible`` adds the contact range, the finger angle limits and, when the hand
+    sets ``max_penetration``, the pad clearance.
     """
 
     theta_left: np.ndarray
@@ -98,48 +117,69 @@ class VFGrasp:
             Finger angles in rad, NaN where the closure has no solution.
         """
         flat_on = as_finger(flat_on)
-        dl, dr, k = np.broadcast_arrays(
-            np.asarray(d_left, dtype=float), np.asarray(d_right, dtype=float), np.asarray(face)
-        )
-        k = self._face_index(k)
-        h, f = self.hand, self.faces
-        w, fw = h.palm_width, h.pad_thickness
-        with np.errstate(invalid="ignore", divide="ignore"):
-            if flat_on is Finger.LEFT:
-                x1, y1 = dl + f.t_v[k], fw + f.n_v[k]
-                r1, r2 = np.hypot(x1, y1), np.hypot(dr, fw)
-                c = (r1 * r1 + w * w - r2 * r2) / (2.0 * r1 * w)
-                ok = np.abs(c) <= 1.0
-                phi = np.arccos(np.clip(c, -1.0, 1.0))
-                th_l = phi + np.arctan2(y1, x1)
-                vx, vy = r1 * np.cos(phi), r1 * np.sin(phi)
-                th_r = np.arctan2(vy, vx - w) - np.arctan2(fw, dr)
-            else:
-                x2, y2 = dr + f.t_p[k], fw + f.n_p[k]
-                r1, r2 = np.hypot(x2, y2), np.hypot(dl, fw)
-                c = (r1 * r1 + w * w - r2 * r2) / (2.0 * r1 * w)
-                ok = np.abs(c) <= 1.0
-                psi = np.arccos(np.clip(c, -1.0, 1.0))
-                th_r = math.pi - psi - np.arctan2(y2, x2)
-                px, py = w - r1 * np.cos(psi), r1 * np.sin(psi)
-                th_l = np.arctan2(py, px) + np.arctan2(fw, dl)
-        th_l = np.where(ok, th_l, np.nan)
-        th_r = np.where(ok, th_r, np.nan)
+        dl, dr, k = self._broadcast(d_left, d_right, face)
+        th_l, th_r, ok = self._angles(dl, dr, k, flat_on)
+        h = self.hand
         lo, hi = h.contact_range
-        eps = 1e-12
         with np.errstate(invalid="ignore"):
             feasible = (
                 ok
-                & (dl >= lo - eps)
-                & (dl <= hi + eps)
-                & (dr >= lo - eps)
-                & (dr <= hi + eps)
-                & (th_l >= h.theta_left_limits[0] - eps)
-                & (th_l <= h.theta_left_limits[1] + eps)
-                & (th_r >= h.theta_right_limits[0] - eps)
-                & (th_r <= h.theta_right_limits[1] + eps)
+                & (dl >= lo - _EPS)
+                & (dl <= hi + _EPS)
+                & (dr >= lo - _EPS)
+                & (dr <= hi + _EPS)
+                & (th_l >= h.theta_left_limits[0] - _EPS)
+                & (th_l <= h.theta_left_limits[1] + _EPS)
+                & (th_r >= h.theta_right_limits[0] - _EPS)
+                & (th_r <= h.theta_right_limits[1] + _EPS)
             )
+            if h.max_penetration is not None:
+                clear = self._clearance(dl, dr, k, th_l, th_r, flat_on)
+                feasible &= clear >= -h.max_penetration - _EPS
         return Closure(th_l, th_r, ok, feasible)
+
+    def _angles(self, dl, dr, k, flat_on):
+        f, h = self.faces, self.hand
+        w, fw = h.palm_width, h.pad_thickness
+        if flat_on is Finger.LEFT:
+            x1, y1 = dl + f.t_v[k], fw + f.n_v[k]
+            r1 = np.hypot(x1, y1)
+            phi, ok = law_of_cosines(r1, np.hypot(dr, fw), w)
+            th_l = phi + np.arctan2(y1, x1)
+            th_r = np.arctan2(r1 * np.sin(phi), r1 * np.cos(phi) - w) - np.arctan2(fw, dr)
+        else:
+            x2, y2 = dr + f.t_p[k], fw + f.n_p[k]
+            r1 = np.hypot(x2, y2)
+            psi, ok = law_of_cosines(r1, np.hypot(dl, fw), w)
+            th_r = math.pi - psi - np.arctan2(y2, x2)
+            th_l = np.arctan2(r1 * np.sin(psi), w - r1 * np.cos(psi)) + np.arctan2(fw, dl)
+        return th_l, th_r, ok
+
+    def clearance(self, d_left, d_right, face, flat_on: Finger | str = Finger.LEFT) -> np.ndarray:
+        """Smallest distance of any object vertex outside the other finger's pad, m.
+
+        Negative where a vertex lies inside that pad (the lab's model allows it; see
+        :mod:`ihmkit.kinematics`); NaN where the closure has no solution.
+        """
+        flat_on = as_finger(flat_on)
+        dl, dr, k = self._broadcast(d_left, d_right, face)
+        th_l, th_r, _ = self._angles(dl, dr, k, flat_on)
+        return self._clearance(dl, dr, k, th_l, th_r, flat_on)
+
+    def _clearance(self, dl, dr, k, th_l, th_r, flat_on):
+        f, h = self.faces, self.hand
+        w, fw = h.palm_width, h.pad_thickness
+        cl, sl = np.cos(th_l)[..., None], np.sin(th_l)[..., None]
+        cr, sr = np.cos(th_r)[..., None], np.sin(th_r)[..., None]
+        if flat_on is Finger.LEFT:
+            t, n = dl[..., None] + f.t_all[k], fw + f.n_all[k]
+            x, y = t * cl + n * sl, t * sl - n * cl  # t u_L + n n_L
+            dist = -(x - w) * sr + y * cr - fw  # (P - J) . m_R - f_w
+        else:
+            t, n = dr[..., None] + f.t_all_right[k], fw + f.n_all_right[k]
+            x, y = w + t * cr - n * sr, t * sr + n * cr  # J + t u_R + n m_R
+            dist = x * sl - y * cl - fw  # P . n_L - f_w
+        return dist.min(axis=-1)
 
     def finger_angles(
         self, state: FingerSpaceState, flat_on: Finger | str = Finger.LEFT
@@ -149,7 +189,8 @@ class VFGrasp:
         Raises :class:`InfeasibleStateError` when the closure has no solution.
         """
         flat_on = as_finger(flat_on)
-        k = self._face_index(state.face)
+        self._check_state(state)
+        k = state.face
         f, h = self.faces, self.hand
         w, fw = h.palm_width, h.pad_thickness
         dl, dr = state.d_left, state.d_right
@@ -180,14 +221,8 @@ class VFGrasp:
         """Closure residual, m: distance between the object's contact corner and the
         other finger's pad point, for given finger angles (arrays broadcast)."""
         flat_on = as_finger(flat_on)
-        dl, dr, k, tl, tr = np.broadcast_arrays(
-            np.asarray(d_left, float),
-            np.asarray(d_right, float),
-            np.asarray(face),
-            np.asarray(theta_left, float),
-            np.asarray(theta_right, float),
-        )
-        k = self._face_index(k)
+        dl, dr, k = self._broadcast(d_left, d_right, face)
+        tl, tr = np.broadcast_arrays(np.asarray(theta_left, float), np.asarray(theta_right, float))
         f, fw, w = self.faces, self.hand.pad_thickness, self.hand.palm_width
         ul = np.stack([np.cos(tl), np.sin(tl)], -1)
         nl = np.stack([np.sin(tl), -np.cos(tl)], -1)
@@ -233,10 +268,7 @@ class VFGrasp:
         """
         flat_on = as_finger(flat_on)
         c = self.solve(d_left, d_right, face, flat_on)
-        dl, dr, k = np.broadcast_arrays(
-            np.asarray(d_left, dtype=float), np.asarray(d_right, dtype=float), np.asarray(face)
-        )
-        k = self._face_index(k)
+        dl, dr, k = self._broadcast(d_left, d_right, face)
         f, fw = self.faces, self.hand.pad_thickness
         if flat_on is Finger.LEFT:
             s, a, th = dl + f.b_left[k], fw + f.a_left[k], c.theta_left
@@ -248,8 +280,7 @@ class VFGrasp:
             x = self.hand.palm_width + s * np.cos(th) - a * np.sin(th)
             y = s * np.sin(th) + a * np.cos(th)
             theta = th - f.right_angle[k]
-        theta = (theta + math.pi) % _TWO_PI - math.pi
-        out = np.stack([x, y, theta], axis=-1)
+        out = np.stack([x, y, _wrap(theta)], axis=-1)
         out[~c.feasible] = np.nan
         return out
 
@@ -259,8 +290,9 @@ class VFGrasp:
         """Finger space from an object pose (the inverse of :meth:`pose`).
 
         The face against the holding finger is the one whose pad offset matches the
-        pose within ``tol`` m. Raises :class:`InfeasibleStateError` when the pose is
-        not a grasp of this object or violates the hand's limits.
+        pose within ``tol`` m, and the holding finger's angle must be the closure's.
+        Raises :class:`InfeasibleStateError` when the pose is not a grasp of this
+        object or violates the hand's limits.
         """
         if not isinstance(pose, Pose2D):
             raise InfeasibleStateError(f"pose must be a Pose2D, got {pose!r}")
@@ -306,6 +338,13 @@ class VFGrasp:
         else:
             state = FingerSpaceState(d_other, d_hold, k)
         self.require_feasible(state, flat_on)
+        hold = self.finger_angles(state, flat_on)[0 if flat_on is Finger.LEFT else 1]
+        if abs(wrap_angle(hold - th)) * max(state.d_left, state.d_right) > tol:
+            raise InfeasibleStateError(
+                f"{pose} is not a grasp of {self.polygon.name} flat on the {flat_on.value} "
+                f"finger: it needs that finger at {math.degrees(th):.3f} deg, the closure "
+                f"puts it at {math.degrees(hold):.3f} deg"
+            )
         return state
 
     # -- feasibility -------------------------------------------------------------
@@ -319,6 +358,10 @@ class VFGrasp:
         if reason is not None:
             raise InfeasibleStateError(f"{state} flat on the {as_finger(flat_on).value}: {reason}")
 
+    def violation(self, state: FingerSpaceState, flat_on=Finger.LEFT) -> str | None:
+        """Why ``state`` is infeasible flat on ``flat_on``, or None when it is feasible."""
+        return self._violation(state, as_finger(flat_on))
+
     def orientation(self, face: int) -> float:
         """Object orientation relative to the left finger (``alpha``), rad."""
         return float(self.faces.alpha[self._face_index(face)])
@@ -326,6 +369,7 @@ class VFGrasp:
     def face_for_orientation(self, alpha: float, tol: float = math.radians(1.0)) -> int:
         """The face whose orientation relative to the left finger is ``alpha`` (rad)."""
         alpha = check_scalar("orientation", alpha, error=InfeasibleStateError)
+        tol = check_scalar("tol", tol, positive=True, error=InfeasibleStateError)
         diff = np.abs((self.faces.alpha - alpha + math.pi) % _TWO_PI - math.pi)
         k = int(np.argmin(diff))
         if diff[k] > tol:
@@ -337,14 +381,17 @@ class VFGrasp:
         return k
 
     # -- internals ---------------------------------------------------------------
-    def _violation(self, state: FingerSpaceState, flat_on: Finger) -> str | None:
+    def _check_state(self, state) -> None:
         if not isinstance(state, FingerSpaceState):
             raise InfeasibleStateError(f"state must be a FingerSpaceState, got {state!r}")
         self._face_index(state.face)
+
+    def _violation(self, state: FingerSpaceState, flat_on: Finger) -> str | None:
+        self._check_state(state)
         h = self.hand
         lo, hi = h.contact_range
         for name, d in (("d_left", state.d_left), ("d_right", state.d_right)):
-            if not lo - 1e-12 <= d <= hi + 1e-12:
+            if not lo - _EPS <= d <= hi + _EPS:
                 return f"{name}={d:.6g} m outside the contact range [{lo:g}, {hi:g}] m"
         try:
             th_l, th_r = self.finger_angles(state, flat_on)
@@ -354,12 +401,30 @@ class VFGrasp:
             ("theta_left", th_l, h.theta_left_limits),
             ("theta_right", th_r, h.theta_right_limits),
         ):
-            if not a - 1e-12 <= th <= b + 1e-12:
+            if not a - _EPS <= th <= b + _EPS:
                 return (
                     f"{name}={math.degrees(th):.3f} deg outside its limits "
                     f"[{math.degrees(a):g}, {math.degrees(b):g}] deg"
                 )
+        if h.max_penetration is not None:
+            depth = -float(self.clearance(state.d_left, state.d_right, state.face, flat_on))
+            if depth > h.max_penetration + _EPS:
+                return (
+                    f"a vertex lies {depth * 1e3:.3f} mm inside the "
+                    f"{flat_on.other.value} pad (max_penetration {h.max_penetration * 1e3:g} mm)"
+                )
         return None
+
+    def _broadcast(self, d_left, d_right, face):
+        try:
+            dl, dr, k = np.broadcast_arrays(
+                np.asarray(d_left, dtype=float), np.asarray(d_right, dtype=float), np.asarray(face)
+            )
+        except (TypeError, ValueError) as err:
+            raise InfeasibleStateError(
+                f"d_left, d_right and face must be numeric arrays of one broadcast shape: {err}"
+            ) from err
+        return dl, dr, self._face_index(k)
 
     def _face_index(self, face):
         if type(face) is int and 0 <= face < self.n_faces:

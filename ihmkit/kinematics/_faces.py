@@ -9,6 +9,16 @@ through ``V`` going up the right finger (edge ``V -> v[j+1]``) lies on the right
 and ``P0`` touches the left pad. This keeps the same two contact corners in both
 sliding modes, which is the lab's model (REFERENCE.md section 1) generalised from a
 square to any convex polygon.
+
+Two consequences of that model, kept on purpose because the lab's planner and
+servoing were built on it:
+
+* where the fingers close towards their tips (``theta_R > theta_L`` flat on the
+  left), the object's upper far corner lies a few millimetres inside the other pad;
+  :attr:`ihmkit.kinematics.VFHand.max_penetration` rejects such states if asked;
+* the same ``(d_L, d_R, face)`` gives two slightly different poses flat on the left
+  and flat on the right, so a friction switch moves the modelled object by up to a
+  few millimetres (the closed loop absorbs it).
 """
 
 from __future__ import annotations
@@ -47,6 +57,10 @@ class FaceTable:
     above_v: np.ndarray  # |v[j+1] - V|: how far d_R rises in a counter-clockwise turn
     cw_consistent: np.ndarray  # bool: after a cw turn, v[j-1] is the new right contact
     exterior_at_p1: np.ndarray  # exterior angle at P1 (the cw turn's rotation), rad
+    t_all: np.ndarray  # every vertex in the left-face frame, shape (n_faces, n_vertices)
+    n_all: np.ndarray
+    t_all_right: np.ndarray  # every vertex in the right-face frame
+    n_all_right: np.ndarray
 
 
 def _frame(origin, direction, inward_sign):
@@ -74,6 +88,7 @@ def face_table(polygon: Polygon) -> FaceTable:
         # Right face through V going up the right finger: V -> v[j+1], interior to its left.
         ro, rx, ry = _frame(v[j], v[(j + 1) % n] - v[j], 1.0)
         p_rel, c_rel = p0 - ro, -ro
+        v_rel = v - ro
         rows.append(
             dict(
                 length=float(np.linalg.norm(p1 - p0)),
@@ -90,6 +105,10 @@ def face_table(polygon: Polygon) -> FaceTable:
                 right_angle=math.atan2(rx[1], rx[0]),
                 below_v=float(np.linalg.norm(v[j] - v[(j - 1) % n])),
                 above_v=float(np.linalg.norm(v[(j + 1) % n] - v[j])),
+                t_all=t,
+                n_all=nn,
+                t_all_right=v_rel @ rx,
+                n_all_right=v_rel @ ry,
             )
         )
     cols = {key: np.array([r[key] for r in rows]) for key in rows[0]}

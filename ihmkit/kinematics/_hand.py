@@ -32,6 +32,10 @@ class VFHand:
         Closed ranges of the finger angles, rad. The lab constrained only the left
         maximum (142.5 deg) and the right minimum (37.5 deg); the other ends default
         to 0 and pi, which the closure (object above the palm) already implies.
+    max_penetration : float or None
+        When set, a state is feasible only if no object vertex lies deeper than this
+        inside the other finger's pad, m. None (the default) is the lab's model,
+        which checks only the two contact corners (see :mod:`ihmkit.kinematics`).
     """
 
     palm_width: float = 0.05
@@ -39,6 +43,7 @@ class VFHand:
     contact_range: tuple[float, float] = (0.065, 0.13)
     theta_left_limits: tuple[float, float] = (0.0, math.radians(142.5))
     theta_right_limits: tuple[float, float] = (math.radians(37.5), math.pi)
+    max_penetration: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -60,6 +65,12 @@ class VFHand:
                     f"{name} must lie within [0, pi] rad, got ({lo!r}, {hi!r})"
                 )
             object.__setattr__(self, name, (lo, hi))
+        if self.max_penetration is not None:
+            object.__setattr__(
+                self,
+                "max_penetration",
+                check_scalar("max_penetration", self.max_penetration, nonnegative=True),
+            )
 
     @classmethod
     def servoing_prototype(cls) -> VFHand:

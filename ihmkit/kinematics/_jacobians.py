@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
+from ihmkit._validation import check_scalar
 from ihmkit.errors import InfeasibleStateError
-from ihmkit.kinematics._closure import VFGrasp, as_finger
+from ihmkit.kinematics._closure import VFGrasp, as_finger, law_of_cosines
 from ihmkit.state import Finger, FingerSpaceState, Pose2D
 
 __all__ = ["sliding_jacobian", "finger_rate"]
@@ -39,9 +40,10 @@ def sliding_jacobian(pose: Pose2D, sliding_on: Finger | str, palm_width: float) 
     if not isinstance(pose, Pose2D):
         raise InfeasibleStateError(f"pose must be a Pose2D, got {pose!r}")
     finger = as_finger(sliding_on)
+    w = check_scalar("palm_width", palm_width, positive=True)
     if finger is Finger.RIGHT:
         return np.array([-pose.y, pose.x, 1.0])
-    return np.array([-pose.y, pose.x - float(palm_width), 1.0])
+    return np.array([-pose.y, pose.x - w, 1.0])
 
 
 def finger_rate(grasp: VFGrasp, state: FingerSpaceState, sliding_on: Finger | str) -> float:
@@ -66,8 +68,7 @@ def finger_rate(grasp: VFGrasp, state: FingerSpaceState, sliding_on: Finger | st
         r1 = math.hypot(state.d_right + f.t_p[k], fw + f.n_p[k])
         r2 = math.hypot(state.d_left, fw)
         sign, d = -1.0, state.d_left
-    c = (r1 * r1 + w * w - r2 * r2) / (2.0 * r1 * w)
-    s = math.sqrt(max(0.0, 1.0 - c * c))
-    if s == 0.0:
+    s = math.sin(float(law_of_cosines(r1, r2, w)[0]))
+    if not s > 0.0:
         raise InfeasibleStateError(f"{state} is singular: the contact lies on the palm line")
     return sign * d / (r1 * w * s)

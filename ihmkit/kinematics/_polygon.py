@@ -40,7 +40,7 @@ class Polygon:
 
         The vertices are shifted so that the body origin is the area centroid.
         """
-        return cls(np.asarray(vertices, dtype=float), name=name)
+        return cls(vertices, name=name)
 
     @classmethod
     def square(cls, side: float) -> Polygon:
@@ -94,8 +94,16 @@ class Polygon:
         return f"Polygon({self.name!r}, n_faces={self.n_faces})"
 
 
+_MAX_EXTENT = 10.0  # m: a larger object is a unit mistake (mm given as m)
+
+
 def _validated_vertices(vertices) -> np.ndarray:
     v = check_array("vertices", vertices, (None, 2), error=ShapeError)
+    if np.abs(v).max(initial=0.0) > _MAX_EXTENT:
+        raise ShapeError(
+            f"polygon vertices reach {np.abs(v).max():.3g} m; sizes are in metres "
+            f"(at most {_MAX_EXTENT:g} m)"
+        )
     n = v.shape[0]
     if n < 3:
         raise ShapeError(f"a polygon needs at least 3 vertices, got {n}")

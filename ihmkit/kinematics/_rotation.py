@@ -12,10 +12,14 @@ above ``P1`` on the left finger and the face below ``V`` on the right one::
 
 The counter-clockwise turn is its exact inverse. A turn is feasible when the
 polygon keeps the contact model (``v[j-1]`` becomes the new right contact; true for
-rectangles and regular polygons) and both end states are feasible with the object
-flat on the left finger. :func:`sweep_angles` gives the linkage's finger angles
-along the way (for simulation); the finger angles move monotonically between the
-two end states, so the sweep adds no limit of its own (the tests check this).
+rectangles and regular polygons), both end states are feasible with the object
+flat on the left finger, and the four-bar linkage closes within the finger limits
+all along the sweep (:func:`sweep_angles`; thin objects can leave the limits
+mid-turn). The sweep starts exactly at the start state's closure; it ends with the
+next face flat on the left finger and ``V`` still on the right pad, which is the
+lab's end state up to its discrete jump (about 1 deg of finger angle for a square,
+more for thin or irregular shapes): the model snaps the right contact to the face
+below ``V`` at the end of the turn.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import enum
 import numpy as np
 
 from ihmkit.errors import InfeasibleStateError
-from ihmkit.kinematics._closure import VFGrasp
+from ihmkit.kinematics._closure import VFGrasp, law_of_cosines
 from ihmkit.state import Finger, FingerSpaceState
 
 __all__ = ["Turn", "rotate", "rotation_feasible", "sweep_angles", "sweep_feasible"]
@@ -67,7 +71,8 @@ def rotation_feasible(grasp: VFGrasp, state: FingerSpaceState, direction) -> boo
 
 
 def _rotated(grasp: VFGrasp, state: FingerSpaceState, turn: Turn) -> FingerSpaceState | None:
-    f, n, k = grasp.faces, grasp.n_faces, grasp._face_index(state.face)
+    grasp._check_state(state)
+    f, n, k = grasp.faces, grasp.n_faces, state.face
     if turn is Turn.CW:
         dl, dr, face = state.d_left + f.length[k], state.d_right - f.below_v[k], (k - 1) % n
     else:
@@ -88,6 +93,9 @@ def _rotation_violation(grasp, state, new, turn) -> str | None:
     for label, s in (("start", state), ("end", new)):
         if not grasp.is_feasible(s, Finger.LEFT):
             return f"the {label} state {s} is infeasible"
+    before = state if turn is Turn.CW else new
+    if not bool(sweep_feasible(grasp, before.d_left, before.d_right, before.face)):
+        return "the four-bar linkage leaves the finger limits during the sweep"
     return None
 
 
@@ -107,30 +115,24 @@ def sweep_angles(grasp: VFGrasp, d_left, d_right, face, fractions) -> tuple[np.n
         Angles in rad (NaN where the linkage does not close) and where it closes.
     """
     f, h = grasp.faces, grasp.hand
-    dl, dr, k = np.broadcast_arrays(
-        np.asarray(d_left, float), np.asarray(d_right, float), np.asarray(face)
-    )
-    k = grasp._face_index(k)
+    dl, dr, k = grasp._broadcast(d_left, d_right, face)
     w, fw = h.palm_width, h.pad_thickness
+    frac = np.asarray(fractions, float)
+    if frac.ndim != 1 or not np.all((frac >= 0.0) & (frac <= 1.0)):
+        raise InfeasibleStateError(f"fractions must be a 1-D array in [0, 1], got {fractions!r}")
     # Pins in the left finger's right-handed frame (x along the finger, y outward):
     # A = P1 on the left pad, B = V, which must stay at |(d_R, f_w)| from the right joint.
     ax, ay = dl + f.length[k], -fw * np.ones_like(dl)
     bx0, by0 = dl + f.t_v[k], -(fw + f.n_v[k])
     l_b = np.hypot(dr, fw)
-    frac = np.asarray(fractions, float).reshape((-1,) + (1,) * dl.ndim)
-    ang = frac * f.exterior_at_p1[k]
+    ang = frac.reshape((-1,) + (1,) * dl.ndim) * f.exterior_at_p1[k]
     ca, sa = np.cos(ang), np.sin(ang)
     bx = ax + ca * (bx0 - ax) - sa * (by0 - ay)
     by = ay + sa * (bx0 - ax) + ca * (by0 - ay)
     r1 = np.hypot(bx, by)
-    with np.errstate(invalid="ignore"):
-        c = (r1 * r1 + w * w - l_b * l_b) / (2.0 * r1 * w)
-        closes = np.abs(c) <= 1.0
-        phi = np.arccos(np.clip(c, -1.0, 1.0))
-        th_l = np.where(closes, phi - np.arctan2(by, bx), np.nan)
-        th_r = np.where(
-            closes, np.arctan2(r1 * np.sin(phi), r1 * np.cos(phi) - w) - np.arctan2(fw, dr), np.nan
-        )
+    phi, closes = law_of_cosines(r1, l_b, w)
+    th_l = phi - np.arctan2(by, bx)
+    th_r = np.arctan2(r1 * np.sin(phi), r1 * np.cos(phi) - w) - np.arctan2(fw, dr)
     return th_l, th_r, closes
 
 

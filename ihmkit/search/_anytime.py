@@ -3,7 +3,9 @@
 Beyond the VF paper, in the spirit of ARA* (Likhachev et al.; the paper's ref. [8],
 Hansen and Zhou, is anytime weighted A*): a sequence of weighted A* searches with
 decreasing ``epsilon``, each pruned by the incumbent plan's cost (``g + h`` at or
-above it cannot improve the plan when ``h`` is admissible). Each improvement is
+above it cannot improve the plan when ``h`` is admissible; the final
+``epsilon = 1`` round proves optimality when ``h`` is also consistent, since the
+search does not re-open nodes). Each improvement is
 reported with its cost and its suboptimality bound.
 """
 
@@ -14,6 +16,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError
 from ihmkit.search._core import Problem, SearchResult, best_first_search, check_weights
 
@@ -79,11 +82,15 @@ def anytime_search(
     on_improvement : callable, optional
         Called with each :class:`Improvement` as it is found.
     """
-    eps_list = [check_weights(e, beta)[0] for e in epsilons]
+    try:
+        eps_list = [check_weights(e, beta)[0] for e in epsilons]
+    except TypeError as err:
+        raise ConfigurationError(
+            f"epsilons must be a sequence of floats, got {epsilons!r}"
+        ) from err
     if not eps_list or any(a < b for a, b in zip(eps_list, eps_list[1:], strict=False)):
         raise ConfigurationError(f"epsilons must be a non-empty decreasing list, got {epsilons!r}")
-    if not time_budget > 0.0:
-        raise ConfigurationError(f"time_budget must be > 0 s, got {time_budget!r}")
+    time_budget = check_scalar("time_budget", time_budget, positive=True)
     t0 = clock()
     improvements: list[Improvement] = []
     total = 0

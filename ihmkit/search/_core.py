@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import operator
 import time
 from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass
@@ -34,7 +35,14 @@ from typing import Protocol
 from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError
 
-__all__ = ["Problem", "SearchResult", "search", "best_first_search", "check_weights"]
+__all__ = [
+    "Problem",
+    "SearchResult",
+    "search",
+    "best_first_search",
+    "check_node_index",
+    "check_weights",
+]
 
 Successors = Callable[[Hashable], Iterable[tuple[Hashable, Hashable, float]]]
 
@@ -81,10 +89,29 @@ def check_weights(epsilon: float, beta: float) -> tuple[float, float]:
     return eps, b
 
 
+def check_node_index(name: str, value, n_nodes: int) -> int:
+    """Return ``value`` as an int node index in ``[0, n_nodes)``."""
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        node = operator.index(value)
+    except TypeError as err:
+        raise ConfigurationError(f"{name} must be an int node index, got {value!r}") from err
+    if not 0 <= node < n_nodes:
+        raise ConfigurationError(f"{name} node {node} outside 0..{n_nodes - 1}")
+    return node
+
+
 def _limits(max_expansions, time_budget):
     if max_expansions is not None:
-        if isinstance(max_expansions, bool) or not isinstance(max_expansions, int):
-            raise ConfigurationError(f"max_expansions must be an int, got {max_expansions!r}")
+        try:
+            if isinstance(max_expansions, bool):
+                raise TypeError
+            max_expansions = operator.index(max_expansions)
+        except TypeError as err:
+            raise ConfigurationError(
+                f"max_expansions must be an int, got {max_expansions!r}"
+            ) from err
         if max_expansions < 1:
             raise ConfigurationError(f"max_expansions must be >= 1, got {max_expansions}")
     cap = math.inf if max_expansions is None else max_expansions

@@ -6,8 +6,9 @@ reused across queries (reset by one slice copy); an expanded node's cost is set 
 -1, so a single comparison rejects both closed nodes and worse paths, and parent
 and action share one int. Same ordering, same tie-breaking,
 same results as the generic core (the tests check both agree node for node); this
-loop exists because a planner that replans online needs the extra speed: roughly
-2-3x the dict-based loop on the VF lattice (``benchmarks/``).
+loop exists because a planner that replans online needs the extra speed (about
+1.3x the dict-based core on the VF lattice; see ``benchmarks/``). Actions must be
+ints in ``0..7``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from ihmkit.errors import ConfigurationError
-from ihmkit.search._core import SearchResult, _limits, check_weights
+from ihmkit.search._core import SearchResult, _limits, check_node_index, check_weights
 
 __all__ = ["IndexedSearch"]
 
@@ -57,9 +58,8 @@ class IndexedSearch:
         eps, b = check_weights(epsilon, beta)
         cap, budget = _limits(max_expansions, time_budget)
         n = self.n_nodes
-        for name, v in (("start", start), ("goal", goal)):
-            if not 0 <= v < n:
-                raise ConfigurationError(f"{name} node {v} outside 0..{n - 1}")
+        start = check_node_index("start", start, n)
+        goal = check_node_index("goal", goal, n)
         if len(heuristic) != n:
             raise ConfigurationError(f"heuristic has {len(heuristic)} entries, need {n}")
         t0 = clock()

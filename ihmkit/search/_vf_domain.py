@@ -39,11 +39,14 @@ from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError, InfeasibleStateError, NoPathError
 from ihmkit.kinematics import VFGrasp
 from ihmkit.search._anytime import anytime_search
-from ihmkit.search._core import check_weights
+from ihmkit.search._core import check_node_index, check_weights
 from ihmkit.search._indexed import IndexedSearch
 from ihmkit.state import Finger, FingerSpaceState, FrictionMode, Pose2D
 
-__all__ = ["ACTIONS", "ViaPoint", "Plan", "VFLattice", "VFPlanner"]
+__all__ = ["ACTIONS", "MAX_NODES", "ViaPoint", "Plan", "VFLattice", "VFPlanner"]
+
+MAX_NODES = 400_000
+"""Largest lattice built (about 2 s and 0.5 GB; the 0.5 mm square lattice has 68k)."""
 
 ACTIONS = (
     "slide_left_up",
@@ -74,7 +77,13 @@ class VFLattice:
     ``d_R = lo + j * res``.
     """
 
-    def __init__(self, grasp: VFGrasp, resolution: float = 0.001, rotation_cost: float = 0.0):
+    def __init__(
+        self,
+        grasp: VFGrasp,
+        resolution: float = 0.001,
+        rotation_cost: float = 0.0,
+        snap_rotations: bool = False,
+    ):
         if not isinstance(grasp, VFGrasp):
             raise ConfigurationError(f"grasp must be a VFGrasp, got {grasp!r}")
         self.grasp = grasp
@@ -86,12 +95,15 @@ class VFLattice:
             raise ConfigurationError(
                 f"resolution {res!r} m is coarser than the contact range {grasp.hand.contact_range}"
             )
-        if m > 2001:
+        k = grasp.n_faces
+        if k * m * m > MAX_NODES:
+            finest = (hi - lo) / (math.sqrt(MAX_NODES / k) - 1.0)
             raise ConfigurationError(
-                f"resolution {res!r} m makes a {m} x {m} lattice; use >= 0.05 mm"
+                f"resolution {res!r} m makes {k * m * m} lattice nodes (at most {MAX_NODES}); "
+                f"use a resolution of at least {finest * 1e3:.2f} mm"
             )
         self.m = m
-        self.k = k = grasp.n_faces
+        self.k = k
         self.d = np.round(lo + res * np.arange(m), 12)  # 0.107, not 0.10700000000000001
         dl, dr = np.meshgrid(self.d, self.d, indexing="ij")
         faces = np.arange(k)[:, None, None]
@@ -101,12 +113,21 @@ class VFLattice:
         f = grasp.faces
         self.cw_di = np.rint(f.length / res).astype(int)
         self.cw_dj = np.rint(f.below_v / res).astype(int)
+        # How far rounding the turns' contact travel to the lattice moves a contact, m.
         self.snap_error = float(
             max(
                 np.abs(self.cw_di * res - f.length).max(),
                 np.abs(self.cw_dj * res - f.below_v).max(),
             )
         )
+        if self.snap_error > 1e-6 * res and not snap_rotations:
+            travel = sorted({round(float(v) * 1e3, 6) for v in np.r_[f.length, f.below_v]})
+            raise ConfigurationError(
+                f"{grasp.polygon.name} turns move the contacts by {travel} mm, not multiples "
+                f"of the {res * 1e3:g} mm resolution; choose a resolution that divides them, "
+                f"or pass snap_rotations=True to round turns to the lattice (contacts then "
+                f"land up to {self.snap_error * 1e3:.3g} mm off)"
+            )
         self.cw_ok = self._rotation_table()
         self.successors = self._successor_lists()
         self.searcher = IndexedSearch(self.successors)
@@ -136,9 +157,14 @@ class VFLattice:
         face = self.grasp._face_index(state.face)
         return (face * self.m + ij[0]) * self.m + ij[1]
 
+    @property
+    def n_nodes(self) -> int:
+        return self.k * self.m * self.m
+
     def state(self, node: int) -> FingerSpaceState:
         """The :class:`FingerSpaceState` of lattice node ``node``."""
-        face, rest = divmod(int(node), self.m * self.m)
+        node = check_node_index("node", node, self.n_nodes)
+        face, rest = divmod(node, self.m * self.m)
         i, j = divmod(rest, self.m)
         return FingerSpaceState(float(self.d[i]), float(self.d[j]), face)
 
@@ -205,6 +231,7 @@ class VFLattice:
     def heuristic_table(self, goal: int) -> list[float]:
         """Admissible, consistent cost-to-go from every node to ``goal``, as a list."""
         k, m, res = self.k, self.m, self.resolution
+        goal = check_node_index("goal", goal, self.n_nodes)
         gk, rest = divmod(goal, m * m)
         gi, gj = divmod(rest, m)
         i = np.abs(np.arange(m) - gi)[:, None]
@@ -293,10 +320,24 @@ class VFPlanner:
         Lattice spacing of ``d_L`` and ``d_R``, m (default 1 mm, the lab's slide step).
     rotation_cost : float
         Extra cost of each rotation on top of its contact travel, m-equivalent.
+    snap_rotations : bool
+        Round rotations whose contact travel is not a multiple of ``resolution`` to the
+        lattice (else such an object raises :class:`ConfigurationError`).
+
+    A goal given as a pose is matched in finger space: the plan ends at that pose's
+    lattice state. If the last action holds the object on the other finger than the
+    pose was computed for, the model's pose there differs by the switching offset
+    (a few mm at most, see :mod:`ihmkit.kinematics`); the closed loop removes it.
     """
 
-    def __init__(self, grasp: VFGrasp, resolution: float = 0.001, rotation_cost: float = 0.0):
-        self.lattice = VFLattice(grasp, resolution, rotation_cost)
+    def __init__(
+        self,
+        grasp: VFGrasp,
+        resolution: float = 0.001,
+        rotation_cost: float = 0.0,
+        snap_rotations: bool = False,
+    ):
+        self.lattice = VFLattice(grasp, resolution, rotation_cost, snap_rotations)
         self.grasp = grasp
 
     # -- queries -------------------------------------------------------------------
@@ -316,7 +357,7 @@ class VFPlanner:
         i, j = divmod(rest, self.lattice.m)
         if not self.lattice.feasible[face, i, j]:
             reasons = "; ".join(
-                msg for side in Finger if (msg := self.grasp._violation(target, side)) is not None
+                msg for side in Finger if (msg := self.grasp.violation(target, side)) is not None
             )
             raise InfeasibleStateError(f"{label} {target} is infeasible: {reasons}")
         return n

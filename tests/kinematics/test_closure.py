@@ -6,7 +6,7 @@ from scipy.optimize import fsolve
 
 from ihmkit.errors import InfeasibleStateError
 from ihmkit.kinematics import VFGrasp, VFHand
-from ihmkit.state import FingerSpaceState
+from ihmkit.state import FingerSpaceState, Pose2D
 
 from .conftest import SHAPES, random_feasible
 
@@ -110,6 +110,53 @@ def test_pose_puts_the_object_on_both_pads(grasp, rng, flat_on):
             assert np.all(verts @ nl >= h.pad_thickness - 1e-12)
         else:
             assert np.all((verts - jr) @ mr >= h.pad_thickness - 1e-12)
+
+
+def test_lab_model_lets_a_corner_into_the_other_pad_unless_asked(square_grasp):
+    """The lab's start state: fingers close towards their tips, so the square's upper
+    far corner lies inside the right pad; max_penetration=0 rejects it."""
+    lab = FingerSpaceState(0.075, 0.075, 3)
+    assert square_grasp.is_feasible(lab)
+    assert square_grasp.clearance(0.075, 0.075, 3) < -1e-3
+    strict = VFGrasp(VFHand(max_penetration=0.0), SHAPES["square"])
+    with pytest.raises(InfeasibleStateError, match="inside the right pad"):
+        strict.pose(lab)
+
+
+@pytest.mark.parametrize("flat_on", SIDES)
+def test_max_penetration_keeps_every_vertex_outside_both_pads(flat_on, rng):
+    """Independent geometry: place each vertex by the pose and measure both pads."""
+    for name in ("square", "hexagon", "pentagon-vertices"):
+        g = VFGrasp(VFHand(max_penetration=0.0), SHAPES[name])
+        h = g.hand
+        dl, dr, k = random_feasible(g, rng, 200, flat_on)
+        for i in range(len(dl)):
+            s = FingerSpaceState(dl[i], dr[i], int(k[i]))
+            tl, tr = g.finger_angles(s, flat_on)
+            pose = g.pose(s, flat_on)
+            c, si = math.cos(pose.theta), math.sin(pose.theta)
+            verts = g.polygon.vertices @ np.array([[c, si], [-si, c]]) + [pose.x, pose.y]
+            nl = np.array([math.sin(tl), -math.cos(tl)])
+            mr = np.array([-math.sin(tr), math.cos(tr)])
+            assert np.all(verts @ nl >= h.pad_thickness - 1e-9)
+            assert np.all((verts - [h.palm_width, 0.0]) @ mr >= h.pad_thickness - 1e-9)
+
+
+def test_pose_on_the_other_closure_branch_is_not_a_grasp(square_grasp):
+    """The closure's second solution puts the contact corner below the palm line: the
+    object sits on the left pad at the right distance, but the left finger angle is not
+    the one the closure gives for that state."""
+    s = FingerSpaceState(0.09, 0.1, 3)
+    f, fw = square_grasp.faces, square_grasp.hand.pad_thickness
+    tl, _ = square_grasp.finger_angles(s)
+    offset = math.atan2(fw + f.n_v[3], s.d_left + f.t_v[3])
+    th = -(tl - offset) + offset  # the law of cosines' other sign
+    b, a = s.d_left + f.b_left[3], fw + f.a_left[3]
+    pose = Pose2D(
+        b * math.cos(th) + a * math.sin(th), b * math.sin(th) - a * math.cos(th), th + f.alpha[3]
+    )
+    with pytest.raises(InfeasibleStateError, match="not a grasp .* closure puts it at"):
+        square_grasp.finger_state(pose)
 
 
 @pytest.mark.parametrize("flat_on", SIDES)

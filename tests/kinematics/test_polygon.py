@@ -45,6 +45,9 @@ def test_hexagon_geometry():
         lambda: Polygon.from_vertices([[0, 0], [1, 0], [0, 1], [1, 1]]),
         lambda: Polygon.from_vertices([[0, 0], [1, float("nan")], [0, 1]]),
         lambda: Polygon.from_vertices(np.zeros((4, 3))),
+        lambda: Polygon.from_vertices([[0, 0], [1], [0, 1]]),
+        lambda: Polygon.from_vertices("abc"),
+        lambda: Polygon.square(30.0),
     ],
     ids=[
         "zero-side",
@@ -59,6 +62,9 @@ def test_hexagon_geometry():
         "self-intersecting",
         "nan-vertex",
         "wrong-shape",
+        "ragged",
+        "string",
+        "twenty-metres",
     ],
 )
 def test_bad_shapes_raise_shape_error(make):

@@ -114,3 +114,39 @@ def test_sweep_starts_at_the_closure_and_stays_within_limits(grasp):
             [[rotation_feasible(grasp, FingerSpaceState(a, b, k), "cw") for b in d] for a in d]
         )
         assert np.all(sweep_feasible(grasp, dl, dr, k)[turnable])
+
+
+def test_thin_objects_can_leave_the_finger_limits_mid_turn():
+    g = VFGrasp(VFHand(), Polygon.rectangle(0.004, 0.03))
+    lo, hi = g.hand.contact_range
+    blocked = 0
+    for dl in np.linspace(lo, hi, 40):
+        for dr in np.linspace(lo, hi, 40):
+            for k in range(g.n_faces):
+                s = FingerSpaceState(dl, dr, k)
+                f = g.faces
+                end = FingerSpaceState(dl + f.length[k], dr - f.below_v[k], (k - 1) % 4)
+                if end.d_right <= 0 or not (g.is_feasible(s) and g.is_feasible(end)):
+                    continue
+                if not sweep_feasible(g, dl, dr, k):
+                    blocked += 1
+                    assert not rotation_feasible(g, s, "cw")
+                    with pytest.raises(InfeasibleStateError, match="four-bar"):
+                        rotate(g, s, "cw")
+    assert blocked > 0
+
+
+def test_sweep_ends_near_the_lab_end_state(square_grasp):
+    """The lab's discrete jump: within about a degree for a square."""
+    s = FingerSpaceState(0.09, 0.11, 3)
+    tl, tr, closes = sweep_angles(square_grasp, 0.09, 0.11, 3, np.linspace(0, 1, 11))
+    assert closes.all()
+    end = square_grasp.finger_angles(rotate(square_grasp, s, "cw"))
+    assert abs(tl[-1] - end[0]) < math.radians(1.5) and abs(tr[-1] - end[1]) < math.radians(1.5)
+
+
+def test_rotation_rejects_bad_input(square_grasp):
+    with pytest.raises(InfeasibleStateError, match="state must be a FingerSpaceState"):
+        rotate(square_grasp, (0.08, 0.1, 3), "cw")
+    with pytest.raises(InfeasibleStateError, match="fractions must be a 1-D array"):
+        sweep_angles(square_grasp, 0.08, 0.1, 3, [[0.0, 1.0]])

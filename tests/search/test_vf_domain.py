@@ -270,3 +270,39 @@ def test_indexed_search_validates(planner):
         lat.searcher.run(0, 10**9, h)
     with pytest.raises(ConfigurationError, match="heuristic has 3 entries"):
         lat.searcher.run(0, 1, [0.0, 0.0, 0.0])
+
+
+def test_turns_that_do_not_fit_the_lattice_are_refused_unless_snapped():
+    from ihmkit.errors import ConfigurationError
+
+    grasp = VFGrasp(VFHand(), Polygon.hexagon(0.0125))
+    with pytest.raises(ConfigurationError, match="not multiples of the 1 mm resolution"):
+        VFPlanner(grasp)
+    snapped = VFPlanner(grasp, snap_rotations=True)
+    assert 0 < snapped.lattice.snap_error <= 0.0005 + 1e-12
+    assert VFPlanner(grasp, resolution=0.0025).lattice.snap_error < 1e-12
+
+
+def test_lattice_size_is_capped(square):
+    from ihmkit.errors import ConfigurationError
+
+    with pytest.raises(ConfigurationError, match="use a resolution of at least"):
+        VFPlanner(square, resolution=0.00005)
+
+
+def test_node_indices_are_checked(planner):
+    from ihmkit.errors import ConfigurationError
+
+    lat = planner.lattice
+    for bad in (-1, lat.n_nodes, 2.5):
+        with pytest.raises(ConfigurationError, match="node"):
+            lat.state(bad)
+        with pytest.raises(ConfigurationError, match="node"):
+            lat.heuristic_table(bad)
+
+
+def test_goal_pose_flat_on_the_right(planner, square):
+    goal = FingerSpaceState(0.1, 0.09, 3)
+    pose = square.pose(goal, "right")
+    plan = planner.plan(FingerSpaceState(0.08, 0.1, 3), pose, epsilon=2.0, beta=0.1)
+    assert plan.states[-1] == goal
