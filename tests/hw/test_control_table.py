@@ -15,15 +15,30 @@ MX = MODELS["MX-28"]
 def test_x_series_addresses_match_reference():
     t = ct.X_SERIES_TABLE
     expected = {
-        "model_number": (0, 2), "id": (7, 1), "baud_rate": (8, 1), "drive_mode": (10, 1),
-        "operating_mode": (11, 1), "homing_offset": (20, 4), "current_limit": (38, 2),
-        "velocity_limit": (44, 4), "max_position_limit": (48, 4),
-        "min_position_limit": (52, 4), "torque_enable": (64, 1), "led": (65, 1),
-        "hardware_error_status": (70, 1), "bus_watchdog": (98, 1), "goal_current": (102, 2),
-        "goal_velocity": (104, 4), "profile_acceleration": (108, 4),
-        "profile_velocity": (112, 4), "goal_position": (116, 4), "moving": (122, 1),
-        "present_current": (126, 2), "present_velocity": (128, 4),
-        "present_position": (132, 4), "present_input_voltage": (144, 2),
+        "model_number": (0, 2),
+        "id": (7, 1),
+        "baud_rate": (8, 1),
+        "drive_mode": (10, 1),
+        "operating_mode": (11, 1),
+        "homing_offset": (20, 4),
+        "current_limit": (38, 2),
+        "velocity_limit": (44, 4),
+        "max_position_limit": (48, 4),
+        "min_position_limit": (52, 4),
+        "torque_enable": (64, 1),
+        "led": (65, 1),
+        "hardware_error_status": (70, 1),
+        "bus_watchdog": (98, 1),
+        "goal_current": (102, 2),
+        "goal_velocity": (104, 4),
+        "profile_acceleration": (108, 4),
+        "profile_velocity": (112, 4),
+        "goal_position": (116, 4),
+        "moving": (122, 1),
+        "present_current": (126, 2),
+        "present_velocity": (128, 4),
+        "present_position": (132, 4),
+        "present_input_voltage": (144, 2),
         "present_temperature": (146, 1),
     }
     for name, (address, size) in expected.items():
@@ -33,11 +48,21 @@ def test_x_series_addresses_match_reference():
 def test_protocol1_addresses_match_reference():
     t = ct.PROTOCOL1_TABLE
     expected = {
-        "id": (3, 1), "baud_rate": (4, 1), "return_delay_time": (5, 1),
-        "cw_angle_limit": (6, 2), "ccw_angle_limit": (8, 2), "max_torque": (14, 2),
-        "torque_enable": (24, 1), "goal_position": (30, 2), "moving_speed": (32, 2),
-        "torque_limit": (34, 2), "present_position": (36, 2), "present_speed": (38, 2),
-        "present_load": (40, 2), "present_voltage": (42, 1), "present_temperature": (43, 1),
+        "id": (3, 1),
+        "baud_rate": (4, 1),
+        "return_delay_time": (5, 1),
+        "cw_angle_limit": (6, 2),
+        "ccw_angle_limit": (8, 2),
+        "max_torque": (14, 2),
+        "torque_enable": (24, 1),
+        "goal_position": (30, 2),
+        "moving_speed": (32, 2),
+        "torque_limit": (34, 2),
+        "present_position": (36, 2),
+        "present_speed": (38, 2),
+        "present_load": (40, 2),
+        "present_voltage": (42, 1),
+        "present_temperature": (43, 1),
         "moving": (46, 1),
     }
     for name, (address, size) in expected.items():
@@ -46,8 +71,13 @@ def test_protocol1_addresses_match_reference():
 
 @pytest.mark.parametrize(
     ("name", "number", "protocol"),
-    [("XM430-W350", 1020, 2.0), ("MX-28", 29, 1.0), ("RX-28", 28, 1.0), ("RX-64", 64, 1.0),
-     ("RX-10", 12, 1.0)],
+    [
+        ("XM430-W350", 1020, 2.0),
+        ("MX-28", 29, 1.0),
+        ("RX-28", 28, 1.0),
+        ("RX-64", 64, 1.0),
+        ("RX-10", 12, 1.0),
+    ],
 )
 def test_model_numbers(name, number, protocol):
     assert model_spec(name).model_number == number
@@ -71,10 +101,20 @@ def test_operating_mode_values():
     assert ct.X_OPERATING_MODES[OperatingMode.PWM] == 16
 
 
-@pytest.mark.parametrize(("value", "size", "signed"), [
-    (0, 1, 0), (0x7F, 1, 127), (0x80, 1, -128), (0xFF, 1, -1), (0xFFFF, 2, -1),
-    (0x8000, 2, -32768), (0xFFFFFFFF, 4, -1), (0x7FFFFFFF, 4, 2**31 - 1), (1193, 2, 1193),
-])
+@pytest.mark.parametrize(
+    ("value", "size", "signed"),
+    [
+        (0, 1, 0),
+        (0x7F, 1, 127),
+        (0x80, 1, -128),
+        (0xFF, 1, -1),
+        (0xFFFF, 2, -1),
+        (0x8000, 2, -32768),
+        (0xFFFFFFFF, 4, -1),
+        (0x7FFFFFFF, 4, 2**31 - 1),
+        (1193, 2, 1193),
+    ],
+)
 def test_twos_complement(value, size, signed):
     assert ct.to_signed(value, size) == signed
     assert ct.to_unsigned(signed, size) == value
@@ -140,11 +180,22 @@ def test_motor_config_joint_mapping():
     assert m.joint_to_ticks(0.25 + 0.1) < 2048  # direction -1 turns the motor the other way
 
 
-@pytest.mark.parametrize("kwargs", [
-    dict(id=253), dict(id=-1), dict(direction=0), dict(model="nope"), dict(offset=math.nan),
-    dict(position_limits=(1.0, -1.0)), dict(position_limits=(-4.0, 0.0)),
-    dict(current_limit=0.0), dict(current_limit=10.0), dict(velocity_limit=-1.0), dict(name=""),
-])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(id=253),
+        dict(id=-1),
+        dict(direction=0),
+        dict(model="nope"),
+        dict(offset=math.nan),
+        dict(position_limits=(1.0, -1.0)),
+        dict(position_limits=(-4.0, 0.0)),
+        dict(current_limit=0.0),
+        dict(current_limit=10.0),
+        dict(velocity_limit=-1.0),
+        dict(name=""),
+    ],
+)
 def test_motor_config_rejects(kwargs):
     base = dict(name="m", id=1, model="XM430-W350")
     base.update(kwargs)

@@ -32,8 +32,15 @@ LATENCY_MS = 30.0  # generous reply window for a loaded CI machine
 TICK = MODELS["XM430-W350"].rad_per_tick
 X_MOTORS = (
     MotorConfig("left", 20, "XM430-W350", position_limits=(-1.0, 1.0), current_limit=1.0),
-    MotorConfig("right", 21, "XM430-W350", direction=-1, offset=0.1,
-                position_limits=(-1.0, 1.0), current_limit=1.0),
+    MotorConfig(
+        "right",
+        21,
+        "XM430-W350",
+        direction=-1,
+        offset=0.1,
+        position_limits=(-1.0, 1.0),
+        current_limit=1.0,
+    ),
 )
 P1_MOTORS = (
     MotorConfig("left", 1, "RX-28", position_limits=(-1.0, 1.0)),
@@ -60,8 +67,15 @@ def clock():
 def rig(request, clock):
     servos, motors = SETUPS[request.param]
     with DxlEmulator(servos, protocol=request.param, clock=clock) as emu:
-        bus = DynamixelBus.open(emu.port, BAUD, motors, protocol=request.param,
-                                latency_ms=LATENCY_MS, clock=clock, sleep=clock.advance)
+        bus = DynamixelBus.open(
+            emu.port,
+            BAUD,
+            motors,
+            protocol=request.param,
+            latency_ms=LATENCY_MS,
+            clock=clock,
+            sleep=clock.advance,
+        )
         try:
             yield emu, bus
         finally:
@@ -72,8 +86,9 @@ def rig(request, clock):
 def x_rig(clock):
     servos, motors = SETUPS[2.0]
     with DxlEmulator(servos, clock=clock) as emu:
-        bus = DynamixelBus.open(emu.port, BAUD, motors, latency_ms=LATENCY_MS, clock=clock,
-                                sleep=clock.advance)
+        bus = DynamixelBus.open(
+            emu.port, BAUD, motors, latency_ms=LATENCY_MS, clock=clock, sleep=clock.advance
+        )
         try:
             yield emu, bus
         finally:
@@ -84,8 +99,15 @@ def x_rig(clock):
 def p1_rig(clock):
     servos, motors = SETUPS[1.0]
     with DxlEmulator(servos, protocol=1.0, clock=clock) as emu:
-        bus = DynamixelBus.open(emu.port, BAUD, motors, protocol=1.0, latency_ms=LATENCY_MS,
-                                clock=clock, sleep=clock.advance)
+        bus = DynamixelBus.open(
+            emu.port,
+            BAUD,
+            motors,
+            protocol=1.0,
+            latency_ms=LATENCY_MS,
+            clock=clock,
+            sleep=clock.advance,
+        )
         try:
             yield emu, bus
         finally:
@@ -110,13 +132,13 @@ def test_ping_and_found_models(rig):
     emu, bus = rig
     assert set(bus.found_models) == set(emu.ids)
     assert [bus.found_models[m.id] for m in bus.motors.values()] == [
-        m.model for m in bus.motors.values()]
+        m.model for m in bus.motors.values()
+    ]
 
 
 def test_round_trip_in_radians(rig, clock):
     emu, bus = rig
-    assert bus.read_positions() == pytest.approx(
-        {"left": 0.0, "right": bus.motors["right"].offset})
+    assert bus.read_positions() == pytest.approx({"left": 0.0, "right": bus.motors["right"].offset})
     bus.set_torque(True)
     goals = {"left": 0.3, "right": -0.45}
     bus.write_goal_positions(goals)
@@ -207,12 +229,16 @@ def test_eeprom_write_torque_off_and_confirmed(x_rig):
 # --- limits ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(("method", "goals"), [
-    ("write_goal_positions", {"left": 0.2, "right": 1.5}),
-    ("write_goal_positions", {"left": math.nan}),
-    ("write_goal_currents", {"left": 1.2}),
-    ("write_goal_velocities", {"left": 100.0}),
-], ids=["position", "nan", "current", "velocity"])
+@pytest.mark.parametrize(
+    ("method", "goals"),
+    [
+        ("write_goal_positions", {"left": 0.2, "right": 1.5}),
+        ("write_goal_positions", {"left": math.nan}),
+        ("write_goal_currents", {"left": 1.2}),
+        ("write_goal_velocities", {"left": 100.0}),
+    ],
+    ids=["position", "nan", "current", "velocity"],
+)
 def test_limits_refuse_before_sending(x_rig, method, goals):
     emu, bus = x_rig
     before = emu.packets_received
@@ -296,8 +322,10 @@ def test_hold_policy_is_current_limited_hold(x_rig, clock):
         assert emu.register(dxl_id, "operating_mode") == 5
         assert emu.register(dxl_id, "torque_enable") == 1
         assert emu.register(dxl_id, "goal_current") == round(0.3 / 2.69e-3)
-        assert abs(emu.register(dxl_id, "goal_position")
-                   - emu.register(dxl_id, "present_position")) <= 1
+        assert (
+            abs(emu.register(dxl_id, "goal_position") - emu.register(dxl_id, "present_position"))
+            <= 1
+        )
 
 
 def test_no_failed_read_returns_a_value(rig, clock, rng):
@@ -444,8 +472,9 @@ def test_connect_refuses_faulted_servo_unless_asked():
         emu.set_hardware_error(20, 0x20)
         with pytest.raises(ServoHardwareError, match="overload"):
             DynamixelBus.open(emu.port, BAUD, X_MOTORS, latency_ms=LATENCY_MS)
-        with DynamixelBus.open(emu.port, BAUD, X_MOTORS, latency_ms=LATENCY_MS,
-                               reboot_faulted=True) as bus:
+        with DynamixelBus.open(
+            emu.port, BAUD, X_MOTORS, latency_ms=LATENCY_MS, reboot_faulted=True
+        ) as bus:
             assert bus.read_hardware_errors() == {"left": (), "right": ()}
 
 
@@ -493,8 +522,10 @@ def test_import_ihmkit_does_not_load_sdk():
     import subprocess
     import sys
 
-    code = ("import sys, ihmkit, ihmkit.hw, ihmkit.hw.dynamixel, ihmkit.hw.dxl_emulator; "
-            "assert 'dynamixel_sdk' not in sys.modules and 'serial' not in sys.modules")
+    code = (
+        "import sys, ihmkit, ihmkit.hw, ihmkit.hw.dynamixel, ihmkit.hw.dxl_emulator; "
+        "assert 'dynamixel_sdk' not in sys.modules and 'serial' not in sys.modules"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
 
 
@@ -513,8 +544,9 @@ def test_calibration_round_trip_and_applied_on_connect(tmp_path, clock):
     calibration = load_calibration(path)
     assert calibration.motors[0].offset == 0.2
     with DxlEmulator({20: "XM430-W350", 21: "XM430-W350"}, clock=clock) as emu:
-        with DynamixelBus.open(emu.port, BAUD, X_MOTORS, latency_ms=LATENCY_MS,
-                               calibration=calibration) as bus:
+        with DynamixelBus.open(
+            emu.port, BAUD, X_MOTORS, latency_ms=LATENCY_MS, calibration=calibration
+        ) as bus:
             assert bus.motors["left"].offset == 0.2
             assert bus.motors["right"].direction == -1
             assert bus.read_positions() == pytest.approx({"left": 0.2, "right": 0.0})
@@ -611,8 +643,10 @@ def test_adapter_found_by_serial_number(monkeypatch):
 
     from serial.tools import list_ports
 
-    ports = [SimpleNamespace(device="/dev/ttyUSB3", serial_number="FT4NQ3A1"),
-             SimpleNamespace(device="/dev/ttyACM0", serial_number=None)]
+    ports = [
+        SimpleNamespace(device="/dev/ttyUSB3", serial_number="FT4NQ3A1"),
+        SimpleNamespace(device="/dev/ttyACM0", serial_number=None),
+    ]
     monkeypatch.setattr(list_ports, "comports", lambda: ports)
     assert dxl.find_port_by_serial("FT4NQ3A1") == "/dev/ttyUSB3"
     assert dxl.adapter_serial_number("/dev/ttyUSB3") == "FT4NQ3A1"

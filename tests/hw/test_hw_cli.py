@@ -19,8 +19,9 @@ def run(argv, capsys):
     return code, captured.out, captured.err
 
 
-@pytest.mark.parametrize("argv", [["hw", "--help"], ["hw", "scan", "--help"],
-                                  ["hw", "doctor", "--help"]])
+@pytest.mark.parametrize(
+    "argv", [["hw", "--help"], ["hw", "scan", "--help"], ["hw", "doctor", "--help"]]
+)
 def test_help(argv, capsys):
     with pytest.raises(SystemExit) as info:
         cli.main(argv)
@@ -48,8 +49,9 @@ def test_scan_protocol1_finds_slow_servos(capsys):
     servos = {1: "RX-28", 3: "MX-28", 200: "RX-64"}
     with DxlEmulator(servos, protocol=1.0, reply_delay=0.008) as emu:
         t0 = time.perf_counter()
-        code, out, err = run(["hw", "scan", "--port", emu.port, "--baud", "1000000",
-                              "--protocol", "1.0"], capsys)
+        code, out, err = run(
+            ["hw", "scan", "--port", emu.port, "--baud", "1000000", "--protocol", "1.0"], capsys
+        )
         elapsed = time.perf_counter() - t0
     assert code == 0, err
     assert out.splitlines() == ["1 RX-28", "3 MX-28", "200 RX-64"]
@@ -58,8 +60,19 @@ def test_scan_protocol1_finds_slow_servos(capsys):
 
 def test_scan_nothing_found_points_to_doctor(capsys):
     with DxlEmulator({20: "XM430-W350"}) as emu:  # protocol 2.0 servos, 1.0 scan
-        code, out, err = run(["hw", "scan", "--port", emu.port, "--baud", "1000000",
-                              "--protocol", "1", ], capsys)
+        code, out, err = run(
+            [
+                "hw",
+                "scan",
+                "--port",
+                emu.port,
+                "--baud",
+                "1000000",
+                "--protocol",
+                "1",
+            ],
+            capsys,
+        )
     assert code == 1 and out == "" and "doctor" in err
 
 
