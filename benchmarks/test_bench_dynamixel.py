@@ -12,10 +12,14 @@ from ihmkit.hw.dynamixel import DynamixelBus
 pytest.importorskip("dynamixel_sdk")
 
 MOTORS = {
-    2.0: ({20: "XM430-W350", 21: "XM430-W350"},
-          (MotorConfig("left", 20, "XM430-W350"), MotorConfig("right", 21, "XM430-W350"))),
-    1.0: ({1: "MX-28", 2: "MX-28"},
-          (MotorConfig("left", 1, "MX-28"), MotorConfig("right", 2, "MX-28"))),
+    2.0: (
+        {20: "XM430-W350", 21: "XM430-W350"},
+        (MotorConfig("left", 20, "XM430-W350"), MotorConfig("right", 21, "XM430-W350")),
+    ),
+    1.0: (
+        {1: "MX-28", 2: "MX-28"},
+        (MotorConfig("left", 1, "MX-28"), MotorConfig("right", 2, "MX-28")),
+    ),
 }
 
 
@@ -24,8 +28,9 @@ def rig(request):
     servos, motors = MOTORS[request.param]
     clock = ManualClock()  # frozen time: the servos hold still, so every read is exact
     with DxlEmulator(servos, protocol=request.param, clock=clock) as emu:
-        bus = DynamixelBus.open(emu.port, 1_000_000, motors, protocol=request.param,
-                                latency_ms=16.0, clock=clock)
+        bus = DynamixelBus.open(
+            emu.port, 1_000_000, motors, protocol=request.param, latency_ms=16.0, clock=clock
+        )
         try:
             bus.set_torque(True)
             goals = {"left": 0.1, "right": -0.2}
@@ -49,7 +54,8 @@ def test_dynamixel_pty_read_write_cycle(benchmark, rig):
 
     positions = benchmark(cycle)
     assert positions == pytest.approx(goals, abs=tick)
-    assert emu.register(bus.motors["left"].id, "goal_position") == \
-        bus.motors["left"].joint_to_ticks(0.1)
+    assert emu.register(bus.motors["left"].id, "goal_position") == bus.motors[
+        "left"
+    ].joint_to_ticks(0.1)
     # On a loaded machine a reply can miss its window and be retried (counted in
     # bus.error_counts); the values read must be right regardless.

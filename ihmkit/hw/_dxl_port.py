@@ -72,6 +72,8 @@ _COMM_TX_ERROR = -2000
 _COMM_RX_TIMEOUT = -3001
 _COMM_RX_CORRUPT = -3002
 _COMM_NOT_AVAILABLE = -9000
+
+
 class LatencyTimerWarning(UserWarning):
     """The USB serial adapter's latency timer is above 1 ms (it slows every transaction)."""
 
@@ -79,8 +81,9 @@ class LatencyTimerWarning(UserWarning):
 # --- ports -----------------------------------------------------------------------------
 
 
-def read_latency_timer_ms(port: str, *, sysfs_root: str | os.PathLike = SYSFS_USB_SERIAL
-                          ) -> int | None:
+def read_latency_timer_ms(
+    port: str, *, sysfs_root: str | os.PathLike = SYSFS_USB_SERIAL
+) -> int | None:
     """Latency timer of a USB serial adapter on Linux, ms, or None when unknown.
 
     Reads ``/sys/bus/usb-serial/devices/<tty>/latency_timer`` (symlinks such as
@@ -154,9 +157,13 @@ def _port_handler_class() -> type:
         def setupPort(self, cflag_baud: int) -> bool:  # noqa: N802 - SDK name
             if self.is_open:
                 self.closePort()
-            self.ser = serial.Serial(port=self.port_name, baudrate=self.baudrate,
-                                     bytesize=serial.EIGHTBITS, timeout=0,
-                                     exclusive=self.exclusive or None)
+            self.ser = serial.Serial(
+                port=self.port_name,
+                baudrate=self.baudrate,
+                bytesize=serial.EIGHTBITS,
+                timeout=0,
+                exclusive=self.exclusive or None,
+            )
             self.is_open = True
             self.ser.reset_input_buffer()
             self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
@@ -188,14 +195,16 @@ def _port_handler_class() -> type:
 
         def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 - SDK name
             self.packet_start_time = self.getCurrentTime()
-            self.packet_timeout = (self.tx_time_per_byte * packet_length
-                                   + 2.0 * self.latency_ms + 2.0)
+            self.packet_timeout = (
+                self.tx_time_per_byte * packet_length + 2.0 * self.latency_ms + 2.0
+            )
 
     return ExclusivePortHandler
 
 
-def make_port_handler(port: str, *, latency_ms: float = SDK_LATENCY_MS,
-                      exclusive: bool = True) -> Any:
+def make_port_handler(
+    port: str, *, latency_ms: float = SDK_LATENCY_MS, exclusive: bool = True
+) -> Any:
     """An unopened ``dynamixel_sdk.PortHandler`` that opens ``port`` exclusively.
 
     Parameters
@@ -229,8 +238,14 @@ def _port_error(port: str, err: Exception) -> CommunicationError:
     return CommunicationError(f"cannot open {port}: {text}")
 
 
-def open_port_handler(port: str, baudrate: int, *, latency_ms: float | None = None,
-                      exclusive: bool = True, warn_latency: bool = True) -> Any:
+def open_port_handler(
+    port: str,
+    baudrate: int,
+    *,
+    latency_ms: float | None = None,
+    exclusive: bool = True,
+    warn_latency: bool = True,
+) -> Any:
     """Build and open a port handler at ``baudrate``; warn when the latency timer is high.
 
     ``latency_ms=None`` uses the adapter's latency timer when it can be read (at least
@@ -259,8 +274,15 @@ def open_port_handler(port: str, baudrate: int, *, latency_ms: float | None = No
     return handler
 
 
-def scan(port: str, baudrate: int, protocol: float = 2.0, *, ids: Sequence[int] | None = None,
-         latency_ms: float | None = None, exclusive: bool = True) -> dict[int, str]:
+def scan(
+    port: str,
+    baudrate: int,
+    protocol: float = 2.0,
+    *,
+    ids: Sequence[int] | None = None,
+    latency_ms: float | None = None,
+    exclusive: bool = True,
+) -> dict[int, str]:
     """Find the servos on a bus: ``{id: model name}`` (``"model N"`` when unsupported).
 
     Protocol 2.0 uses one broadcast ping (about 1.4 s at 57600 baud, 0.8 s at 1 Mbps);
@@ -274,8 +296,9 @@ def scan(port: str, baudrate: int, protocol: float = 2.0, *, ids: Sequence[int] 
     if latency_ms is None:
         timer = read_latency_timer_ms(port)
         latency_ms = 2.0 if timer is None else timer + 1.0  # late replies are re-pinged
-    handler = open_port_handler(port, baudrate, latency_ms=latency_ms, exclusive=exclusive,
-                                warn_latency=False)
+    handler = open_port_handler(
+        port, baudrate, latency_ms=latency_ms, exclusive=exclusive, warn_latency=False
+    )
     packets = dynamixel_sdk.PacketHandler(protocol)
     found: dict[int, int] = {}
     try:
@@ -360,7 +383,7 @@ def _status_ids(data: bytes) -> list[int]:
             length = data[i + 3]
             end = i + 4 + length
             if length >= 2 and end <= len(data):
-                if (~sum(data[i + 2:end - 1]) & 0xFF) == data[end - 1]:
+                if (~sum(data[i + 2 : end - 1]) & 0xFF) == data[end - 1]:
                     ids.append(data[i + 2])
                     i = end
                     continue
@@ -384,8 +407,15 @@ def _check_protocol(protocol: float) -> float:
 class _Failure(Exception):
     """One failed try (internal): the error class to raise if no try succeeds."""
 
-    def __init__(self, kind: type[IhmkitErrorT], detail: str, ids: tuple[int, ...],
-                 *, retry: bool = True, code: int = 0) -> None:
+    def __init__(
+        self,
+        kind: type[IhmkitErrorT],
+        detail: str,
+        ids: tuple[int, ...],
+        *,
+        retry: bool = True,
+        code: int = 0,
+    ) -> None:
         super().__init__(detail)
         self.kind = kind
         self.detail = detail
@@ -401,8 +431,9 @@ def _comm_failure(result: int, ids: tuple[int, ...]) -> _Failure:
     if result == _COMM_RX_TIMEOUT:
         return _Failure(CommTimeoutError, "no status packet (timeout)", ids)
     if result == _COMM_RX_CORRUPT:
-        return _Failure(ChecksumError, "corrupt or incomplete status packet (bad CRC/checksum)",
-                        ids)
+        return _Failure(
+            ChecksumError, "corrupt or incomplete status packet (bad CRC/checksum)", ids
+        )
     if result == _COMM_PORT_BUSY:
         return _Failure(PortBusyError, "SDK reports the port in use", ids)
     if result in (_COMM_TX_FAIL, _COMM_RX_FAIL):

@@ -67,8 +67,9 @@ class EmulatedServo:
         Initial position; the centre tick by default.
     """
 
-    def __init__(self, dxl_id: int, spec: ModelSpec, now: float,
-                 position_ticks: int | None = None) -> None:
+    def __init__(
+        self, dxl_id: int, spec: ModelSpec, now: float, position_ticks: int | None = None
+    ) -> None:
         self.id = dxl_id
         self.spec = spec
         self.table = bytearray(spec.table_size)
@@ -83,24 +84,24 @@ class EmulatedServo:
     def get(self, name: str) -> int:
         """Value of a field (sign-decoded where the field is signed)."""
         fld = self.spec.field(name)
-        raw = int.from_bytes(self.table[fld.address:fld.address + fld.size], "little")
+        raw = int.from_bytes(self.table[fld.address : fld.address + fld.size], "little")
         return to_signed(raw, fld.size) if fld.signed else raw
 
     def set(self, name: str, value: int) -> None:
         """Set a field directly (no access checks)."""
         fld = self.spec.field(name)
         raw = to_unsigned(int(value), fld.size) if value < 0 else int(value)
-        self.table[fld.address:fld.address + fld.size] = raw.to_bytes(fld.size, "little")
+        self.table[fld.address : fld.address + fld.size] = raw.to_bytes(fld.size, "little")
 
     def has(self, name: str) -> bool:
         return name in self.spec.table
 
     def _power_on_defaults(self) -> None:
         spec = self.spec
-        eeprom = bytes(self.table[:spec.eeprom_end])
+        eeprom = bytes(self.table[: spec.eeprom_end])
         self.table[:] = bytes(spec.table_size)
         if any(eeprom):
-            self.table[:spec.eeprom_end] = eeprom
+            self.table[: spec.eeprom_end] = eeprom
         else:
             self.set("model_number", spec.model_number)
             self.set("id", self.id)
@@ -237,7 +238,7 @@ class EmulatedServo:
         """Bytes of the table, or None when the range is outside it."""
         if address < 0 or length <= 0 or address + length > len(self.table):
             return None
-        return bytes(self.table[address:address + length])
+        return bytes(self.table[address : address + length])
 
     def write(self, address: int, data: bytes) -> int:
         """Write ``data`` at ``address``; return the instruction's error code (0 = ok)."""
@@ -253,7 +254,7 @@ class EmulatedServo:
         new = bytearray(self.table)
         new[address:end] = data
         if address < goal.address + goal.size and end > goal.address:
-            value = int.from_bytes(new[goal.address:goal.address + goal.size], "little")
+            value = int.from_bytes(new[goal.address : goal.address + goal.size], "little")
             value = to_signed(value, goal.size) if goal.signed else value
             if spec.protocol == 2.0:
                 lo, hi = self.get("min_position_limit"), self.get("max_position_limit")

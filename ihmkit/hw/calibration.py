@@ -81,15 +81,26 @@ class MotorCalibration:
     def to_config(self, base: MotorConfig | None = None) -> MotorConfig:
         """A :class:`MotorConfig` with this calibration (other fields from ``base``)."""
         if base is None:
-            return MotorConfig(self.name, self.id, self.model, direction=self.direction,
-                               offset=self.offset, position_limits=tuple(self.position_limits))
-        return dataclasses.replace(base, direction=self.direction, offset=self.offset,
-                                   position_limits=tuple(self.position_limits))
+            return MotorConfig(
+                self.name,
+                self.id,
+                self.model,
+                direction=self.direction,
+                offset=self.offset,
+                position_limits=tuple(self.position_limits),
+            )
+        return dataclasses.replace(
+            base,
+            direction=self.direction,
+            offset=self.offset,
+            position_limits=tuple(self.position_limits),
+        )
 
     @classmethod
     def from_config(cls, motor: MotorConfig) -> MotorCalibration:
-        return cls(motor.name, motor.id, motor.model, motor.offset, motor.direction,
-                   motor.position_limits)
+        return cls(
+            motor.name, motor.id, motor.model, motor.offset, motor.direction, motor.position_limits
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,13 +128,15 @@ class Calibration:
             raise ConfigurationError(f"calibration has duplicate motor names: {names}")
 
     @classmethod
-    def from_motors(cls, motors: Sequence[MotorConfig], adapter_serial: str | None = None
-                    ) -> Calibration:
+    def from_motors(
+        cls, motors: Sequence[MotorConfig], adapter_serial: str | None = None
+    ) -> Calibration:
         """The calibration the given motor configs describe."""
         return cls(adapter_serial, tuple(MotorCalibration.from_config(m) for m in motors))
 
-    def apply(self, motors: Sequence[MotorConfig], *, adapter_serial: str | None = None
-              ) -> tuple[MotorConfig, ...]:
+    def apply(
+        self, motors: Sequence[MotorConfig], *, adapter_serial: str | None = None
+    ) -> tuple[MotorConfig, ...]:
         """Return ``motors`` with this calibration's offsets, directions and limits.
 
         Raises
@@ -135,7 +148,8 @@ class Calibration:
         if self.adapter_serial != adapter_serial:
             raise ConfigurationError(
                 f"calibration is for adapter {self.adapter_serial!r}, this port's adapter is "
-                f"{adapter_serial!r}: recalibrate, or use that hand's file")
+                f"{adapter_serial!r}: recalibrate, or use that hand's file"
+            )
         entries = {m.name: m for m in self.motors}
         out = []
         for motor in motors:
@@ -145,7 +159,8 @@ class Calibration:
             if (entry.id, entry.model) != (motor.id, motor.model):
                 raise ConfigurationError(
                     f"calibration of motor {motor.name!r} was made for id {entry.id} "
-                    f"({entry.model}), the motor is id {motor.id} ({motor.model})")
+                    f"({entry.model}), the motor is id {motor.id} ({motor.model})"
+                )
             out.append(entry.to_config(motor))
         return tuple(out)
 
@@ -156,8 +171,14 @@ class Calibration:
             "version": self.version,
             "adapter_serial": self.adapter_serial,
             "motors": [
-                {"name": m.name, "id": m.id, "model": m.model, "offset": m.offset,
-                 "direction": m.direction, "position_limits": list(m.position_limits)}
+                {
+                    "name": m.name,
+                    "id": m.id,
+                    "model": m.model,
+                    "offset": m.offset,
+                    "direction": m.direction,
+                    "position_limits": list(m.position_limits),
+                }
                 for m in self.motors
             ],
         }
@@ -171,7 +192,8 @@ class Calibration:
         if version != CALIBRATION_VERSION:
             raise ConfigurationError(
                 f"calibration version {version!r} not supported (this ihmkit reads "
-                f"version {CALIBRATION_VERSION})")
+                f"version {CALIBRATION_VERSION})"
+            )
         serial = data.get("adapter_serial")
         if serial is not None and not isinstance(serial, str):
             raise ConfigurationError("adapter_serial must be a string or null")
@@ -182,10 +204,16 @@ class Calibration:
         for i, entry in enumerate(motors):
             try:
                 limits = entry["position_limits"]
-                parsed.append(MotorCalibration(
-                    name=str(entry["name"]), id=int(entry["id"]), model=str(entry["model"]),
-                    offset=float(entry["offset"]), direction=int(entry["direction"]),
-                    position_limits=(float(limits[0]), float(limits[1]))))
+                parsed.append(
+                    MotorCalibration(
+                        name=str(entry["name"]),
+                        id=int(entry["id"]),
+                        model=str(entry["model"]),
+                        offset=float(entry["offset"]),
+                        direction=int(entry["direction"]),
+                        position_limits=(float(limits[0]), float(limits[1])),
+                    )
+                )
             except (KeyError, TypeError, ValueError, IndexError) as err:
                 raise ConfigurationError(f"calibration motor #{i} is malformed: {err!r}") from err
         return cls(serial, tuple(parsed), version)

@@ -496,8 +496,9 @@ class MotorConfig:
                     f"motor {self.name!r}: position limit {limit:.4f} rad is outside the "
                     f"{spec.name}'s range (tick {ticks} not in 0..{spec.max_ticks})"
                 )
-        current = check_scalar(f"motor {self.name!r} current_limit", self.current_limit,
-                               positive=True)
+        current = check_scalar(
+            f"motor {self.name!r} current_limit", self.current_limit, positive=True
+        )
         if spec.has_current and amps_to_current(current, spec) > spec.max_current_units:
             raise ConfigurationError(
                 f"motor {self.name!r}: current_limit {current} A exceeds the {spec.name}'s "
@@ -505,8 +506,9 @@ class MotorConfig:
             )
         object.__setattr__(self, "current_limit", current)
         if self.velocity_limit is not None:
-            vel = check_scalar(f"motor {self.name!r} velocity_limit", self.velocity_limit,
-                               positive=True)
+            vel = check_scalar(
+                f"motor {self.name!r} velocity_limit", self.velocity_limit, positive=True
+            )
             object.__setattr__(self, "velocity_limit", vel)
 
     @property

@@ -99,8 +99,14 @@ def _unstuff(body: bytes) -> bytes:
     while i < n:
         byte = body[i]
         out.append(byte)
-        if (byte == 0xFD and i + 1 < n and body[i + 1] == 0xFD and len(out) >= 3
-                and out[-3] == 0xFF and out[-2] == 0xFF):
+        if (
+            byte == 0xFD
+            and i + 1 < n
+            and body[i + 1] == 0xFD
+            and len(out) >= 3
+            and out[-3] == 0xFF
+            and out[-2] == 0xFF
+        ):
             i += 1  # skip the stuffing byte
         i += 1
     return bytes(out)
@@ -131,10 +137,15 @@ class DxlEmulator:
     ...     bus = DynamixelBus.open(emu.port, 57600, motors)
     """
 
-    def __init__(self, servos: Mapping[int, str], *, protocol: float = 2.0,
-                 clock: Callable[[], float] = time.monotonic,
-                 positions: Mapping[int, int] | None = None,
-                 reply_delay: float = 0.0) -> None:
+    def __init__(
+        self,
+        servos: Mapping[int, str],
+        *,
+        protocol: float = 2.0,
+        clock: Callable[[], float] = time.monotonic,
+        positions: Mapping[int, int] | None = None,
+        reply_delay: float = 0.0,
+    ) -> None:
         protocol = float(protocol)
         if protocol not in (1.0, 2.0):
             raise ConfigurationError(f"protocol must be 1.0 or 2.0, got {protocol}")
@@ -147,8 +158,9 @@ class DxlEmulator:
         for dxl_id, model in sorted(servos.items()):
             spec = model_spec(model)
             if spec.protocol != protocol:
-                raise ConfigurationError(f"{spec.name} speaks protocol {spec.protocol}, "
-                                         f"not {protocol}")
+                raise ConfigurationError(
+                    f"{spec.name} speaks protocol {spec.protocol}, not {protocol}"
+                )
             if not 0 <= dxl_id <= 252:
                 raise ConfigurationError(f"servo id {dxl_id} not in 0..252")
             self._servos[dxl_id] = EmulatedServo(dxl_id, spec, now, positions.get(dxl_id))
@@ -346,9 +358,9 @@ class DxlEmulator:
         if self.protocol == 2.0:
             body = _unstuff(bytes(packet[7:-2]))
             params = body[2:]
-            return self._p2_packet(packet[4], body[1], params[:len(params) // 2])
+            return self._p2_packet(packet[4], body[1], params[: len(params) // 2])
         params = bytes(packet[5:-1])
-        return self._p1_packet(packet[2], packet[4], params[:len(params) // 2])
+        return self._p1_packet(packet[2], packet[4], params[: len(params) // 2])
 
     def _readdress(self, packet: bytearray) -> bytearray:
         if self.protocol == 2.0:
@@ -380,8 +392,9 @@ class DxlEmulator:
         packet += bytes([crc & 0xFF, crc >> 8])
         return packet
 
-    def _reply_p2(self, replies: bytearray, servo: EmulatedServo, code: int,
-                  params: bytes = b"") -> None:
+    def _reply_p2(
+        self, replies: bytearray, servo: EmulatedServo, code: int, params: bytes = b""
+    ) -> None:
         packet = self._p2_packet(servo.id, servo.status_error(code), params)
         self._emit(packet, replies, 9)
 
@@ -389,7 +402,7 @@ class DxlEmulator:
         while True:
             start = buf.find(_P2_HEADER)
             if start < 0:
-                del buf[:max(0, len(buf) - 3)]
+                del buf[: max(0, len(buf) - 3)]
                 return
             del buf[:start]
             if len(buf) < 7:
@@ -461,7 +474,7 @@ class DxlEmulator:
                 target = self._servos.get(body[i])
                 if target is not None:
                     target.last_comm = now
-                    target.write(address, body[i + 1:i + chunk])
+                    target.write(address, body[i + 1 : i + chunk])
         elif servo is not None:
             self._reply_p2(replies, servo, _P2_ERR_INSTRUCTION)
 
@@ -474,15 +487,16 @@ class DxlEmulator:
         packet.append(~sum(packet[2:]) & 0xFF)
         return packet
 
-    def _reply_p1(self, replies: bytearray, servo: EmulatedServo, code: int,
-                  params: bytes = b"") -> None:
+    def _reply_p1(
+        self, replies: bytearray, servo: EmulatedServo, code: int, params: bytes = b""
+    ) -> None:
         self._emit(self._p1_packet(servo.id, servo.status_error(code), params), replies, 5)
 
     def _parse_p1(self, buf: bytearray, replies: bytearray) -> None:
         while True:
             start = buf.find(b"\xff\xff")
             if start < 0:
-                del buf[:max(0, len(buf) - 1)]
+                del buf[: max(0, len(buf) - 1)]
                 return
             del buf[:start]
             if len(buf) < 4:
@@ -532,6 +546,6 @@ class DxlEmulator:
                 target = self._servos.get(body[i])
                 if target is not None:
                     target.last_comm = now
-                    target.write(address, body[i + 1:i + chunk])
+                    target.write(address, body[i + 1 : i + chunk])
         elif servo is not None:
             self._reply_p1(replies, servo, _P1_ERR_INSTRUCTION)

@@ -112,8 +112,7 @@ _P2_CODES = {
 _P1_CHECKSUM_BIT = 0x10
 _WATCHDOG_UNIT_S = 0.020
 _WATCHDOG_MODES = (OperatingMode.VELOCITY, OperatingMode.CURRENT, OperatingMode.PWM)
-_P1_MODES = (OperatingMode.POSITION, OperatingMode.CURRENT_BASED_POSITION,
-             OperatingMode.VELOCITY)
+_P1_MODES = (OperatingMode.POSITION, OperatingMode.CURRENT_BASED_POSITION, OperatingMode.VELOCITY)
 
 
 # --- the bus ---------------------------------------------------------------------------
@@ -217,26 +216,49 @@ class DynamixelBus:
         self._closed = False
         try:
             self._configure_bus(
-                motors, protocol=protocol, packet_handler=packet_handler, retries=retries,
-                safety_retries=safety_retries, watchdog=watchdog, default_mode=default_mode,
-                end_policy=end_policy, park_positions=park_positions,
-                hold_current=hold_current, calibration=calibration,
-                adapter_serial=adapter_serial, reboot_timeout=reboot_timeout,
-                reboot_faulted=reboot_faulted, clock=clock, sleep=sleep)
+                motors,
+                protocol=protocol,
+                packet_handler=packet_handler,
+                retries=retries,
+                safety_retries=safety_retries,
+                watchdog=watchdog,
+                default_mode=default_mode,
+                end_policy=end_policy,
+                park_positions=park_positions,
+                hold_current=hold_current,
+                calibration=calibration,
+                adapter_serial=adapter_serial,
+                reboot_timeout=reboot_timeout,
+                reboot_faulted=reboot_faulted,
+                clock=clock,
+                sleep=sleep,
+            )
             if connect:
                 self.connect()
         except BaseException:
             self.close()  # the bus owns the port: never leave it open behind a failure
             raise
 
-    def _configure_bus(self, motors: Sequence[MotorConfig], *, protocol: float,
-                       packet_handler: Any, retries: int, safety_retries: int | None,
-                       watchdog: float, default_mode: OperatingMode | None, end_policy: Any,
-                       park_positions: Mapping[str, float] | None,
-                       hold_current: float | None, calibration: Any,
-                       adapter_serial: str | None, reboot_timeout: float,
-                       reboot_faulted: bool, clock: Clock,
-                       sleep: Callable[[float], None]) -> None:
+    def _configure_bus(
+        self,
+        motors: Sequence[MotorConfig],
+        *,
+        protocol: float,
+        packet_handler: Any,
+        retries: int,
+        safety_retries: int | None,
+        watchdog: float,
+        default_mode: OperatingMode | None,
+        end_policy: Any,
+        park_positions: Mapping[str, float] | None,
+        hold_current: float | None,
+        calibration: Any,
+        adapter_serial: str | None,
+        reboot_timeout: float,
+        reboot_faulted: bool,
+        clock: Clock,
+        sleep: Callable[[float], None],
+    ) -> None:
         """Validate and store the constructor's arguments (nothing is sent)."""
         from ihmkit.hw.safety import EndPolicy
 
@@ -249,8 +271,7 @@ class DynamixelBus:
         self._ph = packet_handler
         # dynamixel-sdk 3.8+ added a fast_option argument to the Protocol 2.0 rxPacket
         # and syncReadTx; older releases (3.7.x) take one argument fewer.
-        self._sdk_fast_option = _takes(getattr(packet_handler, "rxPacket", None),
-                                       "fast_option")
+        self._sdk_fast_option = _takes(getattr(packet_handler, "rxPacket", None), "fast_option")
         motors = tuple(motors)
         if not motors:
             raise ConfigurationError("a DynamixelBus needs at least one motor")
@@ -264,22 +285,28 @@ class DynamixelBus:
             if m.spec.protocol != self.protocol:
                 raise ConfigurationError(
                     f"motor {m.name!r}: {m.model} speaks protocol {m.spec.protocol}, "
-                    f"the bus {self.protocol}")
+                    f"the bus {self.protocol}"
+                )
         self._motors: dict[str, MotorConfig] = {m.name: m for m in motors}
         self._by_id: dict[int, MotorConfig] = {m.id: m for m in motors}
         self.retries = _check_tries("retries", retries)
         self.safety_retries = _check_tries(
-            "safety_retries", 2 * self.retries if safety_retries is None else safety_retries)
+            "safety_retries", 2 * self.retries if safety_retries is None else safety_retries
+        )
         if self.safety_retries < self.retries:
             raise ConfigurationError(
-                f"safety_retries ({self.safety_retries}) must be >= retries ({self.retries})")
+                f"safety_retries ({self.safety_retries}) must be >= retries ({self.retries})"
+            )
         watchdog = check_scalar("watchdog", watchdog, positive=True)
         self._watchdog_units = round(watchdog / _WATCHDOG_UNIT_S)
         if not 1 <= self._watchdog_units <= 127:
             raise ConfigurationError(f"watchdog must be in 0.02..2.54 s, got {watchdog}")
         if default_mode is None:
-            default_mode = (OperatingMode.CURRENT_BASED_POSITION if self.protocol == 2.0
-                            else OperatingMode.POSITION)
+            default_mode = (
+                OperatingMode.CURRENT_BASED_POSITION
+                if self.protocol == 2.0
+                else OperatingMode.POSITION
+            )
         self.default_mode = OperatingMode(default_mode)
         self.end_policy = EndPolicy.TORQUE_OFF if end_policy is None else EndPolicy(end_policy)
         self.park_positions = None if park_positions is None else dict(park_positions)
@@ -287,8 +314,11 @@ class DynamixelBus:
             missing = [n for n in self._motors if n not in (self.park_positions or {})]
             if missing:
                 raise ConfigurationError(f"PARK_THEN_RELEASE needs park positions for {missing}")
-        self.hold_current = (None if hold_current is None
-                             else check_scalar("hold_current", hold_current, positive=True))
+        self.hold_current = (
+            None
+            if hold_current is None
+            else check_scalar("hold_current", hold_current, positive=True)
+        )
         self.adapter_serial = adapter_serial
         self.reboot_timeout = check_scalar("reboot_timeout", reboot_timeout, positive=True)
         self._clock = clock
@@ -302,9 +332,17 @@ class DynamixelBus:
 
     # --- construction -----------------------------------------------------------------
     @classmethod
-    def open(cls, port: str, baudrate: int, motors: Sequence[MotorConfig],
-             protocol: float = 2.0, *, latency_ms: float | None = None,
-             exclusive: bool = True, **kwargs: Any) -> DynamixelBus:
+    def open(
+        cls,
+        port: str,
+        baudrate: int,
+        motors: Sequence[MotorConfig],
+        protocol: float = 2.0,
+        *,
+        latency_ms: float | None = None,
+        exclusive: bool = True,
+        **kwargs: Any,
+    ) -> DynamixelBus:
         """Open ``port`` exclusively at ``baudrate`` and connect to ``motors``.
 
         Warns with :class:`LatencyTimerWarning` when the adapter's latency timer is
@@ -344,20 +382,21 @@ class DynamixelBus:
         self.found_models = found
         if wrong or None in found.values():
             shown = {i: ("no answer" if v is None else v) for i, v in found.items()}
-            message = (f"connecting on {self.port_name} failed: expected {expected}, "
-                       f"found {shown}")
+            message = f"connecting on {self.port_name} failed: expected {expected}, found {shown}"
             missing = tuple(i for i, v in found.items() if v is None)
             if wrong:
                 raise ConfigurationError(message)
             raise CommTimeoutError(message, ids=missing, tries=self.retries)
         faulted = {n: bits for n, bits in self.read_hardware_errors().items() if bits}
         if faulted and not self.reboot_faulted:
-            detail = "; ".join(f"motor {n!r} (id {self._motors[n].id}): {', '.join(b)}"
-                               for n, b in faulted.items())
+            detail = "; ".join(
+                f"motor {n!r} (id {self._motors[n].id}): {', '.join(b)}" for n, b in faulted.items()
+            )
             raise ServoHardwareError(
                 f"connecting on {self.port_name}: hardware error on {detail} (pass "
                 "reboot_faulted=True to reboot them on connect)",
-                ids=tuple(self._motors[n].id for n in faulted))
+                ids=tuple(self._motors[n].id for n in faulted),
+            )
         for m in self._motors.values():
             if m.name in faulted:
                 self.reboot(m.name)
@@ -405,14 +444,12 @@ class DynamixelBus:
         return self._modes[m.name]
 
     # --- transactions -----------------------------------------------------------------
-    def _run(self, what: str, motors: Sequence[MotorConfig], op: Callable[[], T],
-             tries: int) -> T:
+    def _run(self, what: str, motors: Sequence[MotorConfig], op: Callable[[], T], tries: int) -> T:
         ids = tuple(m.id for m in motors)
         if self._closed:
             raise DisconnectedError(f"{what}: the bus on {self.port_name} is closed", ids=ids)
         if self._disconnected is not None:
-            raise DisconnectedError(f"{what}: {self._disconnected} (call reconnect())",
-                                    ids=ids)
+            raise DisconnectedError(f"{what}: {self._disconnected} (call reconnect())", ids=ids)
         last: _Failure | None = None
         attempt = 0
         while attempt < tries:
@@ -445,11 +482,14 @@ class DynamixelBus:
         except IhmkitError:
             raise
         except _PORT_ERRORS as err:
-            self._disconnected = DisconnectedError(f"port {self.port_name} vanished ({err})",
-                                                   ids=ids)
+            self._disconnected = DisconnectedError(
+                f"port {self.port_name} vanished ({err})", ids=ids
+            )
             raise DisconnectedError(
                 f"port {self.port_name} vanished during a transaction with "
-                f"{', '.join(self._describe(i) for i in ids)} ({err})", ids=ids, tries=1
+                f"{', '.join(self._describe(i) for i in ids)} ({err})",
+                ids=ids,
+                tries=1,
             ) from err
         except IndexError as err:  # the SDK indexes into short packets unchecked
             raise _Failure(PacketError, f"malformed status packet ({err!r})", ids) from err
@@ -483,8 +523,9 @@ class DynamixelBus:
         motor = self._by_id.get(dxl_id)
         return f"id {dxl_id}" if motor is None else f"motor {motor.name!r} (id {dxl_id})"
 
-    def _check_status(self, rx: Any, result: int, dxl_id: int, nbytes: int | None,
-                      group: Sequence[int] = ()) -> tuple[bytes, int]:
+    def _check_status(
+        self, rx: Any, result: int, dxl_id: int, nbytes: int | None, group: Sequence[int] = ()
+    ) -> tuple[bytes, int]:
         """Validate one status packet; return ``(data, error byte)``."""
         if result != _COMM_SUCCESS:
             raise _comm_failure(result, (dxl_id,))
@@ -497,19 +538,22 @@ class DynamixelBus:
             got_id, length, error, start = rx[2], rx[3], rx[4], 5
             nparams = length - 2
         if got_id != dxl_id and got_id in group:
-            raise _Failure(CommTimeoutError, f"no status packet (id {got_id} answered in its "
-                           "place)", (dxl_id,))
+            raise _Failure(
+                CommTimeoutError, f"no status packet (id {got_id} answered in its place)", (dxl_id,)
+            )
         if got_id != dxl_id:
-            raise _Failure(PacketError, f"status packet from id {got_id}, expected {dxl_id}",
-                           (dxl_id,))
+            raise _Failure(
+                PacketError, f"status packet from id {got_id}, expected {dxl_id}", (dxl_id,)
+            )
         if nbytes is not None and nparams != nbytes:
-            raise _Failure(PacketError,
-                           f"status packet carries {nparams} data byte(s), expected {nbytes}",
-                           (dxl_id,))
-        data = bytes(rx[start:start + max(nparams, 0)])
+            raise _Failure(
+                PacketError,
+                f"status packet carries {nparams} data byte(s), expected {nbytes}",
+                (dxl_id,),
+            )
+        data = bytes(rx[start : start + max(nparams, 0)])
         if len(data) != max(nparams, 0):
-            raise _Failure(PacketError, "status packet shorter than its length field",
-                           (dxl_id,))
+            raise _Failure(PacketError, "status packet shorter than its length field", (dxl_id,))
         self._check_error_byte(error, dxl_id)
         return data, error
 
@@ -518,15 +562,18 @@ class DynamixelBus:
         if self.protocol == 2.0:
             code = error & 0x7F
             if code == _P2_ERR_CRC:
-                raise _Failure(ChecksumError, "servo reports a CRC error in our packet",
-                               (dxl_id,))
+                raise _Failure(ChecksumError, "servo reports a CRC error in our packet", (dxl_id,))
             if code:
                 name = _P2_CODES.get(code, f"error {code}")
-                raise _Failure(ServoHardwareError, f"servo refused the instruction: {name}",
-                               (dxl_id,), retry=False, code=code)
+                raise _Failure(
+                    ServoHardwareError,
+                    f"servo refused the instruction: {name}",
+                    (dxl_id,),
+                    retry=False,
+                    code=code,
+                )
         elif error & _P1_CHECKSUM_BIT:
-            raise _Failure(ChecksumError, "servo reports a checksum error in our packet",
-                           (dxl_id,))
+            raise _Failure(ChecksumError, "servo reports a checksum error in our packet", (dxl_id,))
 
     def _alert(self, error: int) -> bool:
         if self.protocol == 2.0:
@@ -547,20 +594,31 @@ class DynamixelBus:
         rx, result = self._rx_packet()
         return self._check_status(rx, result, m.id, size)
 
-    def _read(self, m: MotorConfig, field: str, *, tries: int | None = None,
-              allow_alert: bool = False) -> int:
+    def _read(
+        self, m: MotorConfig, field: str, *, tries: int | None = None, allow_alert: bool = False
+    ) -> int:
         """Read one field of one motor (sign-decoded); a hardware alert raises."""
         fld = m.spec.field(field)
-        data, error = self._run(f"reading {field}", [m],
-                                lambda: self._read_raw(m, fld.address, fld.size),
-                                self.retries if tries is None else tries)
+        data, error = self._run(
+            f"reading {field}",
+            [m],
+            lambda: self._read_raw(m, fld.address, fld.size),
+            self.retries if tries is None else tries,
+        )
         if not allow_alert and self._alert(error):
             self._raise_alert([m])
         raw = int.from_bytes(data, "little")
         return to_signed(raw, fld.size) if fld.signed else raw
 
-    def _write(self, m: MotorConfig, field: str, value: int, *, tries: int | None = None,
-               allow_alert: bool = True) -> int:
+    def _write(
+        self,
+        m: MotorConfig,
+        field: str,
+        value: int,
+        *,
+        tries: int | None = None,
+        allow_alert: bool = True,
+    ) -> int:
         """Write one field of one motor and check its status; return the error byte."""
         fld = m.spec.field(field)
         raw = to_unsigned(int(value), fld.size) if value < 0 else int(value)
@@ -573,8 +631,9 @@ class DynamixelBus:
             self._check_error_byte(error, m.id)
             return int(error)
 
-        error = self._run(f"writing {field}={value}", [m], op,
-                          self.retries if tries is None else tries)
+        error = self._run(
+            f"writing {field}={value}", [m], op, self.retries if tries is None else tries
+        )
         if not allow_alert and self._alert(error):
             self._raise_alert([m])
         return error
@@ -588,8 +647,7 @@ class DynamixelBus:
 
         def op() -> dict[int, tuple[bytes, int]]:
             extra = (False,) if self._sdk_fast_option else ()  # dynamixel-sdk >= 3.8
-            result = self._ph.syncReadTx(self._port, fld.address, fld.size, ids, len(ids),
-                                         *extra)
+            result = self._ph.syncReadTx(self._port, fld.address, fld.size, ids, len(ids), *extra)
             if result != _COMM_SUCCESS:
                 raise _comm_failure(result, tuple(ids))
             out = {}
@@ -635,9 +693,9 @@ class DynamixelBus:
         dxl_id = motor.id
         if self.protocol == 1.0:
             fld = motor.spec.field("model_number")
-            data, _ = self._run("ping", [motor],
-                                lambda: self._read_raw(motor, fld.address, fld.size),
-                                self.retries)
+            data, _ = self._run(
+                "ping", [motor], lambda: self._read_raw(motor, fld.address, fld.size), self.retries
+            )
             return int.from_bytes(data, "little")
 
         def op() -> int:
@@ -649,8 +707,9 @@ class DynamixelBus:
         return self._run("ping", [motor], op, self.retries)
 
     # --- hardware errors --------------------------------------------------------------
-    def read_hardware_errors(self, names: Sequence[str] | None = None
-                             ) -> dict[str, tuple[str, ...]]:
+    def read_hardware_errors(
+        self, names: Sequence[str] | None = None
+    ) -> dict[str, tuple[str, ...]]:
         """Hardware error bits of each motor by name (empty tuple: no error).
 
         X series: the Hardware Error Status register (address 70); Protocol 1.0: the
@@ -667,8 +726,12 @@ class DynamixelBus:
         if self.protocol == 2.0:
             return self._read(m, "hardware_error_status", allow_alert=True)
         fld = m.spec.field("present_temperature")
-        _, error = self._run("reading the error byte", [m],
-                             lambda: self._read_raw(m, fld.address, fld.size), self.retries)
+        _, error = self._run(
+            "reading the error byte",
+            [m],
+            lambda: self._read_raw(m, fld.address, fld.size),
+            self.retries,
+        )
         return error & ~_P1_CHECKSUM_BIT & 0x7F
 
     def _raise_alert(self, motors: Sequence[MotorConfig]) -> None:
@@ -678,16 +741,16 @@ class DynamixelBus:
             try:
                 bits = self._hardware_bits(m)
             except CommunicationError as err:
-                parts.append(f"motor {m.name!r} (id {m.id}): hardware alert, status unread "
-                             f"({err})")
+                parts.append(f"motor {m.name!r} (id {m.id}): hardware alert, status unread ({err})")
                 continue
             code |= bits
             table = X_HARDWARE_ERROR_BITS if self.protocol == 2.0 else P1_ERROR_BITS
             names = ", ".join(decode_error_bits(bits, table)) or "unknown"
             parts.append(f"motor {m.name!r} (id {m.id}): {names} (0x{bits:02X})")
         hint = "; call reboot(name)" if self.protocol == 2.0 else "; remove the cause"
-        raise ServoHardwareError("hardware error: " + "; ".join(parts) + hint,
-                                 ids=tuple(m.id for m in motors), code=code)
+        raise ServoHardwareError(
+            "hardware error: " + "; ".join(parts) + hint, ids=tuple(m.id for m in motors), code=code
+        )
 
     def reboot(self, name: str) -> None:
         """Reboot one X-series servo (clears its hardware error), then restore its mode,
@@ -702,8 +765,10 @@ class DynamixelBus:
         """
         m = self._motor(name)
         if self.protocol != 2.0:
-            raise ConfigurationError("Protocol 1.0 servos have no reboot instruction; "
-                                     "remove the cause of the error or power-cycle")
+            raise ConfigurationError(
+                "Protocol 1.0 servos have no reboot instruction; "
+                "remove the cause of the error or power-cycle"
+            )
 
         def op() -> None:
             result, error = self._ph.reboot(self._port, m.id)
@@ -735,7 +800,8 @@ class DynamixelBus:
             return self._motors[name]
         except KeyError as err:
             raise ConfigurationError(
-                f"unknown motor {name!r} (motors: {', '.join(self._motors)})") from err
+                f"unknown motor {name!r} (motors: {', '.join(self._motors)})"
+            ) from err
 
     def _select(self, names: Sequence[str] | None) -> list[MotorConfig]:
         if names is None:
@@ -756,8 +822,10 @@ class DynamixelBus:
         if self.protocol == 2.0:
             raw = self._read_many(motors, "present_velocity")
         else:
-            raw = {i: decode_sign_magnitude(v)
-                   for i, v in self._read_many(motors, "present_speed").items()}
+            raw = {
+                i: decode_sign_magnitude(v)
+                for i, v in self._read_many(motors, "present_speed").items()
+            }
         return {m.name: m.direction * velocity_to_rad_s(raw[m.id], m.spec) for m in motors}
 
     def read_currents(self, names: Sequence[str] | None = None) -> dict[str, float]:
@@ -793,7 +861,8 @@ class DynamixelBus:
             if not lo <= angle <= hi:
                 raise SafetyLimitError(
                     f"goal position {angle:.4f} rad for motor {m.name!r} (id {m.id}) is "
-                    f"outside its limits [{lo:.4f}, {hi:.4f}] rad; nothing sent")
+                    f"outside its limits [{lo:.4f}, {hi:.4f}] rad; nothing sent"
+                )
             ticks[m] = m.joint_to_ticks(angle)
         self._write_many("goal_position", ticks)
 
@@ -818,7 +887,8 @@ class DynamixelBus:
             if abs(amps) > m.current_limit:
                 raise SafetyLimitError(
                     f"goal current {amps:.4f} A for motor {m.name!r} (id {m.id}) exceeds its "
-                    f"limit {m.current_limit:.4f} A; nothing sent")
+                    f"limit {m.current_limit:.4f} A; nothing sent"
+                )
             if self._modes.get(m.name) is OperatingMode.CURRENT:
                 units[m] = amps_to_current(m.direction * amps, m.spec)
             else:  # a current bound in current-based position control: a magnitude
@@ -839,17 +909,18 @@ class DynamixelBus:
             if abs(vel) > m.max_velocity:
                 raise SafetyLimitError(
                     f"goal velocity {vel:.4f} rad/s for motor {m.name!r} (id {m.id}) exceeds "
-                    f"its limit {m.max_velocity:.4f} rad/s; nothing sent")
+                    f"its limit {m.max_velocity:.4f} rad/s; nothing sent"
+                )
             units[m] = rad_s_to_velocity(m.direction * vel, m.spec)
         if self.protocol == 2.0:
             self._write_many("goal_velocity", units)
         else:
-            self._write_many("moving_speed",
-                             {m: encode_sign_magnitude(max(-1023, min(1023, u)))
-                              for m, u in units.items()})
+            self._write_many(
+                "moving_speed",
+                {m: encode_sign_magnitude(max(-1023, min(1023, u))) for m, u in units.items()},
+            )
 
-    def set_operating_mode(self, name: str, mode: OperatingMode, *, force: bool = False
-                           ) -> None:
+    def set_operating_mode(self, name: str, mode: OperatingMode, *, force: bool = False) -> None:
         """Set a motor's mode (torque off while the EEPROM changes, then restored).
 
         The X series Bus Watchdog is armed in velocity, current and PWM modes (so a dead
@@ -879,8 +950,9 @@ class DynamixelBus:
 
     def _set_mode_p1(self, m: MotorConfig, mode: OperatingMode) -> None:
         if mode not in _P1_MODES:
-            raise ConfigurationError(f"motor {m.name!r}: Protocol 1.0 servos have no "
-                                     f"{mode.value} mode")
+            raise ConfigurationError(
+                f"motor {m.name!r}: Protocol 1.0 servos have no {mode.value} mode"
+            )
         if mode is OperatingMode.VELOCITY:
             cw = ccw = 0
         else:
@@ -958,7 +1030,9 @@ class DynamixelBus:
         if back != value:
             raise ServoHardwareError(
                 f"EEPROM write of {field} on motor {m.name!r} (id {m.id}) not confirmed: "
-                f"wrote {value}, read back {back}", ids=(m.id,))
+                f"wrote {value}, read back {back}",
+                ids=(m.id,),
+            )
         if torque:
             self._write(m, "torque_enable", 1)
 
@@ -967,8 +1041,13 @@ class DynamixelBus:
         return self._read(self._motor(name), field, allow_alert=True)
 
     # --- recovery and end state -------------------------------------------------------
-    def reconnect(self, port: str | None = None, *, baudrate: int | None = None,
-                  latency_ms: float | None = None) -> None:
+    def reconnect(
+        self,
+        port: str | None = None,
+        *,
+        baudrate: int | None = None,
+        latency_ms: float | None = None,
+    ) -> None:
         """Reopen the port and connect again, all or nothing; restore the modes set before.
 
         ``port`` defaults to the old path or, when that is gone and the adapter's serial
@@ -1004,9 +1083,15 @@ class DynamixelBus:
         from ihmkit.hw.safety import apply_end_policy
 
         hold = self.hold_current if self.protocol == 2.0 else None
-        return apply_end_policy(self, self.end_policy, park_positions=self.park_positions,
-                                hold_current=hold, tries=2, clock=self._clock,
-                                sleep=self._sleep)
+        return apply_end_policy(
+            self,
+            self.end_policy,
+            park_positions=self.park_positions,
+            hold_current=hold,
+            tries=2,
+            clock=self._clock,
+            sleep=self._sleep,
+        )
 
     def __enter__(self) -> DynamixelBus:
         return self
