@@ -255,3 +255,17 @@ def test_watchdog_fed_only_by_packets_that_reach_the_servo(clock, port_factory):
             assert read.txRxPacket() == 0
         assert emu.register(20, "bus_watchdog") == -1  # tripped (0xFF, signed)
         assert emu.register(21, "bus_watchdog") == 0
+
+
+def test_why_ihmkit_checks_lengths_itself(port_factory):
+    """The SDK's isAvailable passes a cut-off status packet whose CRC is valid, and
+    getData then decodes CRC bytes as data: DynamixelBus checks each length itself."""
+    with DxlEmulator({20: "XM430-W350"}) as emu:
+        port = port_factory(emu)
+        ph = sdk.PacketHandler(2.0)
+        read = sdk.GroupSyncRead(port, ph, 132, 4)
+        read.addParam(20)
+        emu.truncate_replies(1)
+        assert read.txRxPacket() == 0
+        assert read.isAvailable(20, 132, 4)
+        assert read.getData(20, 132, 4) != 2048  # garbage, not the true 2048
