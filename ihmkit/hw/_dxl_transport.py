@@ -269,7 +269,14 @@ class _Transactions:
         return error
 
     def _read_many(self, motors: Sequence[MotorConfig], field: str) -> dict[int, int]:
-        """Read one field of several motors: sync read on 2.0, one by one on 1.0."""
+        """Read one field of several motors: sync read on 2.0, one by one on 1.0.
+
+        The sync read is sent with the SDK, but each status packet is received and
+        checked here (result, id, data length, error byte) rather than through
+        ``GroupSyncRead.rxPacket``/``isAvailable``: that path drops each packet's error
+        byte (so a hardware alert would go unseen) and accepts a cut-off packet with a
+        valid CRC, whose "data" then includes the CRC bytes.
+        """
         if self.protocol == 1.0 or len(motors) == 1:
             return {m.id: self._read(m, field) for m in motors}
         fld = motors[0].spec.field(field)
