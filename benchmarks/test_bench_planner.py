@@ -118,7 +118,8 @@ def test_throughput_baseline(benchmark, planner):
 
 def baseline_plan(planner, start, goal, epsilon, beta):
     """Textbook weighted A*: tuple states, successors generated per expansion from the
-    cached feasibility tables, heuristic computed per node, dicts for g and parents."""
+    cached feasibility tables, heuristic computed per node, dicts for g and parents.
+    Costs in lattice steps, as ihmkit's, so both searches expand the same nodes."""
     lat = planner.lattice
     k, m, res = lat.k, lat.m, lat.resolution
     fl, fr, cw = lat.flat_left.tolist(), lat.flat_right.tolist(), lat.cw_ok.tolist()
@@ -130,24 +131,24 @@ def baseline_plan(planner, start, goal, epsilon, beta):
     def h(s):
         f, i, j = s
         turns = min((f - gk) % k, (gk - f) % k)
-        return max((abs(i - gi) + abs(j - gj)) * res, turns * lat.min_turn_travel)
+        return max(abs(i - gi) + abs(j - gj), turns * lat.min_turn_travel)
 
     def successors(s):
         f, i, j = s
         if i + 1 < m and fr[f][i][j] and fr[f][i + 1][j]:
-            yield (f, i + 1, j), 0, res
+            yield (f, i + 1, j), 0, 1
         if i > 0 and fr[f][i][j] and fr[f][i - 1][j]:
-            yield (f, i - 1, j), 1, res
+            yield (f, i - 1, j), 1, 1
         if j + 1 < m and fl[f][i][j] and fl[f][i][j + 1]:
-            yield (f, i, j + 1), 2, res
+            yield (f, i, j + 1), 2, 1
         if j > 0 and fl[f][i][j] and fl[f][i][j - 1]:
-            yield (f, i, j - 1), 3, res
+            yield (f, i, j - 1), 3, 1
         if cw[f][i][j]:
-            yield ((f - 1) % k, i + di[f], j - dj[f]), 4, (di[f] + dj[f]) * res
+            yield ((f - 1) % k, i + di[f], j - dj[f]), 4, di[f] + dj[f]
         n = (f + 1) % k
         pi, pj = i - di[n], j + dj[n]
         if 0 <= pi < m and 0 <= pj < m and cw[n][pi][pj]:
-            yield (n, pi, pj), 5, (di[n] + dj[n]) * res
+            yield (n, pi, pj), 5, di[n] + dj[n]
 
     si, rest = divmod(lat.index(start), m * m)
     s0 = (si, *divmod(rest, m))
@@ -180,4 +181,4 @@ def baseline_plan(planner, start, goal, epsilon, beta):
     while node is not None:
         path.append((node[0] * m + node[1]) * m + node[2])
         node = parent[node][0]
-    return g[goal_t], expansions, path[::-1]
+    return g[goal_t] * res, expansions, path[::-1]

@@ -3,18 +3,19 @@
 * :func:`search`, :func:`best_first_search` - the generic core.
 * :func:`anytime_search` - improving plans while time remains (ARA*-style).
 * :class:`VFPlanner`, :class:`Plan` - the variable-friction hand's planning domain.
+* :class:`LatticeSearch` - the planner's hand-written inner loop over the VF lattice.
 """
 
 from ihmkit.search._anytime import AnytimeResult, Improvement, anytime_search
 from ihmkit.search._core import Problem, SearchResult, best_first_search, search
-from ihmkit.search._indexed import IndexedSearch
 from ihmkit.search._vf_domain import ACTIONS, Plan, VFLattice, VFPlanner, ViaPoint
+from ihmkit.search._vf_search import LatticeSearch
 
 __all__ = [
     "ACTIONS",
     "AnytimeResult",
     "Improvement",
-    "IndexedSearch",
+    "LatticeSearch",
     "Plan",
     "Problem",
     "SearchResult",

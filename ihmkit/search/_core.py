@@ -27,6 +27,7 @@ from __future__ import annotations
 import heapq
 import math
 import operator
+import sys
 import time
 from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass
@@ -114,7 +115,7 @@ def _limits(max_expansions, time_budget):
             ) from err
         if max_expansions < 1:
             raise ConfigurationError(f"max_expansions must be >= 1, got {max_expansions}")
-    cap = math.inf if max_expansions is None else max_expansions
+    cap = sys.maxsize if max_expansions is None else max_expansions  # an int compares fastest
     budget = math.inf if time_budget is None else check_scalar("time_budget", time_budget)
     if budget <= 0.0:
         raise ConfigurationError(f"time_budget must be > 0 s, got {budget!r}")

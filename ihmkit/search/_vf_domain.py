@@ -19,15 +19,17 @@ holding finger; a rotation when :func:`ihmkit.kinematics.rotation_feasible` hold
 (its contact offsets snapped to the lattice). Feasibility is computed once per
 hand, object and resolution, vectorised, and cached as successor lists.
 
-Step cost is the contact travel in metres (``res`` per slide, ``|dd_L| + |dd_R|``
-per rotation, plus an optional ``rotation_cost``); the heuristic is the larger of
-the Manhattan distance in ``(d_L, d_R)`` and the fewest turns to the goal face
-times the cheapest turn's travel, plus the turns' ``rotation_cost``. It is
+Step cost is the contact travel (one lattice step per slide, ``|dd_L| + |dd_R|``
+per rotation, plus an optional ``rotation_cost``), counted in lattice steps inside
+the search so that sums stay exact, and reported in metres. The heuristic is the
+larger of the Manhattan distance in ``(d_L, d_R)`` and the fewest turns to the goal
+face times the cheapest turn's travel, plus the turns' ``rotation_cost``. It is
 admissible and consistent, so ``epsilon = beta = 1`` plans are optimal.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
@@ -40,7 +42,7 @@ from ihmkit.errors import ConfigurationError, InfeasibleStateError, NoPathError
 from ihmkit.kinematics import VFGrasp
 from ihmkit.search._anytime import anytime_search
 from ihmkit.search._core import check_node_index, check_weights
-from ihmkit.search._indexed import IndexedSearch
+from ihmkit.search._vf_search import LatticeSearch
 from ihmkit.state import Finger, FingerSpaceState, FrictionMode, Pose2D
 
 __all__ = ["ACTIONS", "MAX_NODES", "ViaPoint", "Plan", "VFLattice", "VFPlanner"]
@@ -129,13 +131,27 @@ class VFLattice:
                 f"land up to {self.snap_error * 1e3:.3g} mm off)"
             )
         self.cw_ok = self._rotation_table()
-        self.successors = self._successor_lists()
-        self.searcher = IndexedSearch(self.successors)
-        self._lock = threading.Lock()  # the searcher's buffers serve one query at a time
-        travel = (self.cw_di + self.cw_dj) * res
+        self.moves = self._move_masks()
+        # Per face: node offset and cost (lattice steps) of a cw turn from it and of a
+        # ccw turn from it (the inverse of the cw turn from the next face).
+        mm, extra = m * m, self.rotation_cost / res
+        nxt = [(face + 1) % k for face in range(k)]
+        self.cw_delta = [
+            ((face - 1) % k - face) * mm + int(self.cw_di[face]) * m - int(self.cw_dj[face])
+            for face in range(k)
+        ]
+        self.ccw_delta = [
+            (nxt[face] - face) * mm - int(self.cw_di[nxt[face]]) * m + int(self.cw_dj[nxt[face]])
+            for face in range(k)
+        ]
+        self.cw_cost = [float(self.cw_di[face] + self.cw_dj[face]) + extra for face in range(k)]
+        self.ccw_cost = [self.cw_cost[nxt[face]] for face in range(k)]
+        travel = self.cw_di + self.cw_dj
         self.min_turn_travel = (
             float(travel[f.cw_consistent].min()) if f.cw_consistent.any() else 0.0
         )
+        self.searcher = LatticeSearch(self)
+        self._lock = threading.Lock()  # the searcher's buffers serve one query at a time
 
     # -- indexing ---------------------------------------------------------------
     def index(self, state: FingerSpaceState) -> int:
@@ -192,54 +208,68 @@ class VFLattice:
             ok[face, : m - di, dj:] = start & end
         return ok
 
-    def _successor_lists(self) -> list[list[tuple[int, int, float]]]:
-        k, m, res = self.k, self.m, self.resolution
-        idx = np.arange(k * m * m).reshape(k, m, m)
+    def _move_masks(self) -> bytearray:
+        """One byte per node: bit ``a`` set when action ``a`` is allowed there."""
+        k, m = self.k, self.m
         fl, fr = self.flat_left, self.flat_right
-        src, dst, act, cost = [], [], [], []
-
-        def add(mask, s, d, a, c):
-            src.append(s[mask])
-            dst.append(d[mask])
-            act.append(np.full(int(mask.sum()), a))
-            cost.append(np.broadcast_to(c, s.shape)[mask].astype(float))
-
-        both_r = fr[:, :-1, :] & fr[:, 1:, :]
-        add(both_r, idx[:, :-1, :], idx[:, 1:, :], SLIDE_LEFT_UP, res)
-        add(both_r, idx[:, 1:, :], idx[:, :-1, :], SLIDE_LEFT_DOWN, res)
-        both_l = fl[:, :, :-1] & fl[:, :, 1:]
-        add(both_l, idx[:, :, :-1], idx[:, :, 1:], SLIDE_RIGHT_UP, res)
-        add(both_l, idx[:, :, 1:], idx[:, :, :-1], SLIDE_RIGHT_DOWN, res)
+        bits = np.zeros((k, m, m), dtype=np.uint8)
+        both_r = fr[:, :-1, :] & fr[:, 1:, :]  # slides along the left, flat on the right
+        bits[:, :-1, :] |= both_r.astype(np.uint8) << SLIDE_LEFT_UP
+        bits[:, 1:, :] |= both_r.astype(np.uint8) << SLIDE_LEFT_DOWN
+        both_l = fl[:, :, :-1] & fl[:, :, 1:]  # slides along the right, flat on the left
+        bits[:, :, :-1] |= both_l.astype(np.uint8) << SLIDE_RIGHT_UP
+        bits[:, :, 1:] |= both_l.astype(np.uint8) << SLIDE_RIGHT_DOWN
+        bits |= self.cw_ok.astype(np.uint8) << ROTATE_CW
         for face in range(k):
-            di, dj = self.cw_di[face], self.cw_dj[face]
-            if di >= m or dj >= m:
-                continue
-            nxt = (face - 1) % k
-            ok = self.cw_ok[face, : m - di, dj:]
-            a_idx, b_idx = idx[face, : m - di, dj:], idx[nxt, di:, : m - dj]
-            c = (di + dj) * res + self.rotation_cost
-            add(ok, a_idx, b_idx, ROTATE_CW, c)
-            add(ok, b_idx, a_idx, ROTATE_CCW, c)
+            nxt = (face + 1) % k
+            di, dj = self.cw_di[nxt], self.cw_dj[nxt]
+            if di < m and dj < m:  # ccw from (face, i, j) undoes cw from (nxt, i - di, j + dj)
+                back = self.cw_ok[nxt, : m - di, dj:].astype(np.uint8) << ROTATE_CCW
+                bits[face, di:, : m - dj] |= back
+        return bytearray(bits.tobytes())
+
+    @functools.cached_property
+    def successors(self) -> list[list[tuple[int, int, float]]]:
+        """``successors[n]``: ``(child, action, cost in lattice steps)`` in action order.
+
+        The same moves as :attr:`moves`, as lists for the generic search core.
+        """
+        k, m = self.k, self.m
+        mm = m * m
+        node = np.arange(k * mm)
+        face = node // mm
+        bits = np.frombuffer(bytes(self.moves), dtype=np.uint8)
+        deltas = [m, -m, 1, -1, np.array(self.cw_delta)[face], np.array(self.ccw_delta)[face]]
+        costs = [1.0, 1.0, 1.0, 1.0, np.array(self.cw_cost)[face], np.array(self.ccw_cost)[face]]
+        src, dst, act, cost = [], [], [], []
+        for a in range(6):
+            on = (bits >> a) & 1 == 1
+            src.append(node[on])
+            dst.append((node + deltas[a])[on])
+            act.append(np.full(int(on.sum()), a))
+            cost.append(np.broadcast_to(costs[a], node.shape)[on].astype(float))
         src_a, dst_a = np.concatenate(src), np.concatenate(dst)
         act_a, cost_a = np.concatenate(act), np.concatenate(cost)
         order = np.lexsort((act_a, src_a))
-        src_a, dst_a, act_a, cost_a = src_a[order], dst_a[order], act_a[order], cost_a[order]
-        edges = list(zip(dst_a.tolist(), act_a.tolist(), cost_a.tolist(), strict=True))
-        bounds = np.searchsorted(src_a, np.arange(k * m * m + 1)).tolist()
-        return [edges[bounds[n] : bounds[n + 1]] for n in range(k * m * m)]
+        edges = list(
+            zip(dst_a[order].tolist(), act_a[order].tolist(), cost_a[order].tolist(), strict=True)
+        )
+        bounds = np.searchsorted(src_a[order], np.arange(k * mm + 1)).tolist()
+        return [edges[bounds[n] : bounds[n + 1]] for n in range(k * mm)]
 
     def heuristic_table(self, goal: int) -> list[float]:
-        """Admissible, consistent cost-to-go from every node to ``goal``, as a list."""
+        """Admissible, consistent cost-to-go to ``goal`` (lattice steps), one per node."""
         k, m, res = self.k, self.m, self.resolution
         goal = check_node_index("goal", goal, self.n_nodes)
         gk, rest = divmod(goal, m * m)
         gi, gj = divmod(rest, m)
         i = np.abs(np.arange(m) - gi)[:, None]
         j = np.abs(np.arange(m) - gj)[None, :]
-        manhattan = (i + j) * res
+        manhattan = (i + j).astype(float)
         faces = np.arange(k)
         turns = np.minimum((faces - gk) % k, (gk - faces) % k).astype(float)[:, None, None]
-        h = np.maximum(manhattan[None], turns * self.min_turn_travel) + turns * self.rotation_cost
+        h = np.maximum(manhattan[None], turns * self.min_turn_travel)
+        h += turns * (self.rotation_cost / res)
         return h.ravel().tolist()
 
 
@@ -463,7 +493,8 @@ class VFPlanner:
         ]
 
     def problem(self, goal: FingerSpaceState | Pose2D):
-        """The domain as a :class:`ihmkit.search.Problem` over lattice node ints."""
+        """The domain as a :class:`ihmkit.search.Problem` over lattice node ints, with
+        costs and heuristic in lattice steps (multiply by the resolution for metres)."""
         return _Problem(self.lattice, self.node(goal, "goal"))
 
     # -- results -------------------------------------------------------------------
@@ -496,7 +527,7 @@ class VFPlanner:
             orientations=tuple(float(grasp.faces.alpha[s.face]) for s in states),
             poses=poses,
             via_points=tuple(vias),
-            cost=float(cost),
+            cost=float(cost) * lat.resolution,
             switches=int(switches),
             path_length_m=float(length),
             expansions=int(expansions),

@@ -244,11 +244,12 @@ def test_hexagon_and_rectangle_plans(rng):
 
 
 @pytest.mark.parametrize("eps, beta", [(1.0, 1.0), (2.0, 1.0), (2.0, 0.1), (1.0, 0.5)])
-def test_indexed_search_matches_the_generic_core(planner, rng, eps, beta):
-    from ihmkit.search import IndexedSearch, best_first_search
+def test_lattice_search_matches_the_generic_core(planner, rng, eps, beta):
+    """The hand-written inner loop and the generic core give the same plan."""
+    from ihmkit.search import LatticeSearch, best_first_search
 
     lat = planner.lattice
-    fresh = IndexedSearch(lat.successors)
+    fresh = LatticeSearch(lat)
     for _, _, a, b in _random_queries(planner, rng, 15):
         h = lat.heuristic_table(b)
         generic = best_first_search(
@@ -261,7 +262,29 @@ def test_indexed_search_matches_the_generic_core(planner, rng, eps, beta):
             assert fast.expansions == generic.expansions and fast.cost == generic.cost
 
 
-def test_indexed_search_validates(planner):
+def test_successor_lists_are_the_kinematic_moves(planner):
+    """Each listed move is the action's effect and is feasible by the kinematics."""
+    lat, g = planner.lattice, planner.grasp
+    for node in range(0, lat.n_nodes, 7):
+        s = lat.state(node)
+        for child, action, cost in lat.successors[node]:
+            t = lat.state(child)
+            name = ACTIONS[action]
+            if name.startswith("rotate"):
+                want = rotate(g, s, name.split("_")[1])
+                assert (t.face, t.d_left, t.d_right) == (
+                    want.face,
+                    pytest.approx(want.d_left),
+                    pytest.approx(want.d_right),
+                )
+                travel = abs(t.d_left - s.d_left) + abs(t.d_right - s.d_right)
+                assert cost * RES == pytest.approx(travel)
+            else:
+                side = "right" if name.startswith("slide_left") else "left"
+                assert g.is_feasible(s, side) and g.is_feasible(t, side) and cost == 1.0
+
+
+def test_lattice_search_validates(planner):
     from ihmkit.errors import ConfigurationError
 
     lat = planner.lattice
@@ -270,6 +293,8 @@ def test_indexed_search_validates(planner):
         lat.searcher.run(0, 10**9, h)
     with pytest.raises(ConfigurationError, match="heuristic has 3 entries"):
         lat.searcher.run(0, 1, [0.0, 0.0, 0.0])
+    with pytest.raises(ConfigurationError, match="start must be an int node index"):
+        lat.searcher.run(1.5, 1, h)
 
 
 def test_turns_that_do_not_fit_the_lattice_are_refused_unless_snapped():
