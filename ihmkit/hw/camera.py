@@ -155,7 +155,9 @@ class CameraIntrinsics:
         store = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
         try:
             store.write(matrix_key, np.array(self.matrix))
-            store.write(distortion_key, np.array(self.distortion).reshape(1, -1))
+            # An empty matrix reads back as None: write no distortion as five zeros.
+            dist = self.distortion if self.distortion.size else np.zeros(5)
+            store.write(distortion_key, np.array(dist).reshape(1, -1))
         finally:
             store.release()
 

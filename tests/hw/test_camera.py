@@ -371,3 +371,11 @@ def test_intrinsics_file_round_trip(tmp_path, suffix):
 def test_intrinsics_file_missing(tmp_path):
     with pytest.raises(ConfigurationError, match="cannot read"):
         CameraIntrinsics.from_opencv_file(str(tmp_path / "absent.yaml"))
+
+
+def test_intrinsics_without_distortion_round_trip(tmp_path):
+    path = tmp_path / "camera.yaml"
+    INTRINSICS.save_opencv_file(str(path))
+    back = CameraIntrinsics.from_opencv_file(str(path))
+    np.testing.assert_allclose(back.matrix, INTRINSICS.matrix)
+    assert not np.any(back.distortion)

@@ -190,14 +190,14 @@ def test_simulation_is_deterministic_under_a_seed():
     assert not np.array_equal(poses(1), poses(2))
 
 
-def test_example_sim_hand_check_runs(tmp_path, capsys, monkeypatch):
+def test_example_vf_hand_check_runs(tmp_path, capsys, monkeypatch):
     import importlib.util
     from pathlib import Path
 
-    script = Path(__file__).resolve().parents[2] / "examples" / "sim_hand_check.py"
-    spec = importlib.util.spec_from_file_location("sim_hand_check", script)
+    script = Path(__file__).resolve().parents[2] / "examples" / "vf_hand_check.py"
+    spec = importlib.util.spec_from_file_location("vf_hand_check", script)
     module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "sim_hand_check", module)
+    monkeypatch.setitem(sys.modules, "vf_hand_check", module)
     spec.loader.exec_module(module)
     log = tmp_path / "check.jsonl"
     assert module.main(["--log", str(log), "--duration", "2"]) == 0

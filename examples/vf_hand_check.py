@@ -1,21 +1,26 @@
-"""Check a VF hand end to end in simulation: fingers, friction surfaces, pose, safety, log.
+"""Check a VF hand end to end: fingers, friction surfaces, pose, safety, run log.
 
-Assembles a simulated variable-friction hand (servos ``left``/``right``, a friction
-board, a camera pose source), runs a 100 Hz loop that cycles the three friction modes
-of the VF paper and swings the fingers, writes a JSON-lines run log and prints a
-summary. The end policy (current-limited hold) is applied however the run ends.
+Runs a 100 Hz loop that cycles the three friction modes of the VF paper and swings
+the fingers, writes a JSON-lines run log and prints a summary. The end policy
+(current-limited hold) is applied however the run ends. The same loop runs on a
+simulated hand (the default) or on a real one (``--real``); only :func:`build_hand`
+differs.
 
 Usage::
 
-    python examples/sim_hand_check.py --log run.jsonl --duration 5
+    python examples/vf_hand_check.py --log run.jsonl --duration 5
+    python examples/vf_hand_check.py --real --servo-port /dev/u2d2 \
+        --board-port /dev/ihmkit-friction --camera 0 --intrinsics camera.yaml \
+        --marker-size 0.02 --marker-id 7 --log run.jsonl --duration 5
 
-All hardware is built in :func:`build_hand`; a ``--real`` flag will construct the
-Dynamixel bus, the serial friction board and the camera there once their drivers land.
+On the real hand the servos' calibration must make each motor read its finger angle
+(VF paper, Fig. 2: rad from the palm's +x axis); see ``ihmkit hw scan`` and the README.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -51,9 +56,53 @@ class Hand:
 
 
 def build_hand(args: argparse.Namespace) -> Hand:
-    """Construct the hand: today a simulated VF hand (real hardware arrives later)."""
-    sim = SimulatedHand.vf_hand(seed=args.seed, pose_noise=(2e-4, 2e-4, 2e-3))
-    return Hand(sim.bus, sim.friction_board, sim.pose_source, sim.clock, sim.clock.sleep)
+    """Construct the hand: a simulated VF hand, or with ``--real`` the hardware."""
+    if not args.real:
+        sim = SimulatedHand.vf_hand(seed=args.seed, pose_noise=(2e-4, 2e-4, 2e-3))
+        return Hand(sim.bus, sim.friction_board, sim.pose_source, sim.clock, sim.clock.sleep)
+    import numpy as np
+
+    from ihmkit.hw.board import SerialBoard
+    from ihmkit.hw.camera import ArucoPoseSource, ArucoSetup, CameraIntrinsics
+    from ihmkit.hw.control_table import MotorConfig
+    from ihmkit.hw.dynamixel import DynamixelBus
+
+    motors = [
+        MotorConfig(
+            name,
+            motor_id,
+            "XM430-W350",
+            position_limits=(
+                math.radians(CENTRE_DEG[name] - 30),
+                math.radians(CENTRE_DEG[name] + 30),
+            ),
+            current_limit=args.current_limit,
+        )
+        for name, motor_id in (("left", args.left_id), ("right", args.right_id))
+    ]
+    opened = []
+    try:
+        opened.append(DynamixelBus.open(args.servo_port, args.servo_baud, motors))
+        opened.append(SerialBoard.open(args.board_port))
+        camera_to_hand = np.eye(4)
+        if args.camera_to_hand:
+            with open(args.camera_to_hand, encoding="utf-8") as fh:
+                camera_to_hand = np.array(json.load(fh), dtype=float)
+        setup = ArucoSetup(
+            CameraIntrinsics.from_opencv_file(args.intrinsics),
+            args.marker_size,
+            {args.marker_id: np.eye(4)},
+            camera_to_hand=camera_to_hand,
+        )
+        camera = ArucoPoseSource.open(args.camera, setup)
+        opened.append(camera)
+        camera.start()
+    except BaseException:
+        for device in reversed(opened):
+            device.close()
+        raise
+    bus, board, camera = opened
+    return Hand(bus, board, camera, time.monotonic, time.sleep)
 
 
 def set_mode(board: FrictionBoard, mode: FrictionMode) -> None:
@@ -89,7 +138,31 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--log", default="sim_hand_check.jsonl", help="run log path (JSON lines)")
     parser.add_argument("--duration", type=float, default=5.0, help="run length, s")
     parser.add_argument("--seed", type=int, default=0, help="seed of the simulated noise")
+    real = parser.add_argument_group("real hand (with --real)")
+    real.add_argument("--real", action="store_true", help="run on the hardware below")
+    real.add_argument("--servo-port", help="Dynamixel adapter, e.g. /dev/u2d2")
+    real.add_argument("--servo-baud", type=int, default=57600, help="default %(default)s")
+    real.add_argument("--left-id", type=int, default=20, help="default %(default)s")
+    real.add_argument("--right-id", type=int, default=21, help="default %(default)s")
+    real.add_argument("--current-limit", type=float, default=0.5, help="A, default %(default)s")
+    real.add_argument("--board-port", help="friction board, e.g. /dev/ihmkit-friction")
+    real.add_argument("--camera", help="camera index (0) or device/video path")
+    real.add_argument("--intrinsics", help="OpenCV camera calibration file (YAML/XML/JSON)")
+    real.add_argument("--marker-size", type=float, default=0.02, help="m, default %(default)s")
+    real.add_argument("--marker-id", type=int, default=7, help="default %(default)s")
+    real.add_argument(
+        "--camera-to-hand",
+        help="JSON file with the 4x4 camera-to-hand transform (default identity)",
+    )
     args = parser.parse_args(argv)
+    if args.real:
+        missing = [
+            o for o in ("servo_port", "board_port", "camera", "intrinsics") if not getattr(args, o)
+        ]
+        if missing:
+            parser.error("--real needs " + ", ".join("--" + o.replace("_", "-") for o in missing))
+        if args.camera.isdigit():
+            args.camera = int(args.camera)
 
     hand = build_hand(args)
     wall0 = time.perf_counter()
