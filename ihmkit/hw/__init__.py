@@ -1,4 +1,26 @@
-"""Hardware layer: interfaces, real drivers (lazy imports) and fakes."""
+"""Hardware layer: interfaces, real drivers, device emulators, fakes and simulated hands.
+
+The interfaces (:mod:`ihmkit.hw.interfaces`) are imported here; everything else is
+loaded on first use, so ``import ihmkit.hw`` stays cheap and the drivers import
+pyserial, dynamixel-sdk and OpenCV only when a device is opened.
+
+=====================  ================================================================
+name                   module
+=====================  ================================================================
+``DynamixelBus``       :mod:`ihmkit.hw.dynamixel` (Protocol 2.0 and 1.0 servos)
+``MotorConfig``        :mod:`ihmkit.hw.control_table`
+``SerialBoard``        :mod:`ihmkit.hw.board` (friction surfaces, parallel gripper)
+``ArucoPoseSource``    :mod:`ihmkit.hw.camera`
+``DxlEmulator``        :mod:`ihmkit.hw.dxl_emulator` (servos on a pty, real packets)
+``BoardEmulator``      :mod:`ihmkit.hw.board_emulator` (the board firmware on a pty)
+``Fake*``              :mod:`ihmkit.hw.fakes` (in-memory, with fault injection)
+``SimulatedHand``      :mod:`ihmkit.hw.sim` (fakes + plant + simulated clock)
+``EndPolicy`` ...      :mod:`ihmkit.hw.safety` (end policies, watchdog, run log)
+``run_loop``           :mod:`ihmkit.hw.loop`
+=====================  ================================================================
+"""
+
+import importlib
 
 from ihmkit.hw.interfaces import (
     Clock,
@@ -10,6 +32,31 @@ from ihmkit.hw.interfaces import (
     StampedPose,
 )
 
+_LAZY = {
+    "DynamixelBus": "dynamixel",
+    "MotorConfig": "control_table",
+    "SerialBoard": "board",
+    "ArucoPoseSource": "camera",
+    "ArucoSetup": "camera",
+    "CameraIntrinsics": "camera",
+    "DxlEmulator": "dxl_emulator",
+    "BoardEmulator": "board_emulator",
+    "FakeServoBus": "fakes",
+    "FakeFrictionBoard": "fakes",
+    "FakeGripper": "fakes",
+    "FakePoseSource": "fakes",
+    "SimClock": "sim",
+    "SimulatedHand": "sim",
+    "EndPolicy": "safety",
+    "SafeStateGuard": "safety",
+    "Watchdog": "safety",
+    "RunLog": "safety",
+    "read_run_log": "safety",
+    "run_loop": "loop",
+    "load_calibration": "calibration",
+    "save_calibration": "calibration",
+}
+
 __all__ = [
     "Clock",
     "FrictionBoard",
@@ -18,4 +65,18 @@ __all__ = [
     "PoseSource",
     "ServoBus",
     "StampedPose",
+    *_LAZY,
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        module = importlib.import_module(f"ihmkit.hw.{_LAZY[name]}")
+        value = getattr(module, name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ihmkit.hw' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)
