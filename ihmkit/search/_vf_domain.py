@@ -16,7 +16,7 @@ action              mode          effect
 
 A slide is allowed when both of its end states close with the object flat on the
 holding finger; a rotation when :func:`ihmkit.kinematics.rotation_feasible` holds
-(its contact offsets snapped to the lattice). Feasibility is computed once per
+(both end states, and the sweep within the finger limits). Feasibility is computed once per
 hand, object and resolution, vectorised, and cached as successor lists.
 
 Step cost is the contact travel (one lattice step per slide, ``|dd_L| + |dd_R|``
@@ -39,7 +39,7 @@ import numpy as np
 
 from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError, InfeasibleStateError, NoPathError
-from ihmkit.kinematics import VFGrasp
+from ihmkit.kinematics import VFGrasp, sweep_feasible
 from ihmkit.search._anytime import anytime_search
 from ihmkit.search._core import check_node_index, check_weights
 from ihmkit.search._vf_search import LatticeSearch
@@ -202,10 +202,12 @@ class VFLattice:
             if di >= m or dj >= m:
                 continue
             nxt = (face - 1) % k
-            # start (face, i, j) -> end (nxt, i + di, j - dj)
+            # start (face, i, j) -> end (nxt, i + di, j - dj), as rotation_feasible
             start = self.flat_left[face, : m - di, dj:]
             end = self.flat_left[nxt, di:, : m - dj]
-            ok[face, : m - di, dj:] = start & end
+            d_l, d_r = np.meshgrid(self.d[: m - di], self.d[dj:], indexing="ij")
+            sweep = sweep_feasible(self.grasp, d_l, d_r, face)
+            ok[face, : m - di, dj:] = start & end & sweep
         return ok
 
     def _move_masks(self) -> bytearray:

@@ -331,3 +331,21 @@ def test_goal_pose_flat_on_the_right(planner, square):
     pose = square.pose(goal, "right")
     plan = planner.plan(FingerSpaceState(0.08, 0.1, 3), pose, epsilon=2.0, beta=0.1)
     assert plan.states[-1] == goal
+
+
+def test_thin_object_turns_match_rotation_feasible():
+    """Where the four-bar sweep leaves the finger limits, the lattice has no turn."""
+    grasp = VFGrasp(VFHand(), Polygon.rectangle(0.004, 0.03))
+    lat = VFPlanner(grasp, resolution=0.0005).lattice
+    m, mm = lat.m, lat.m * lat.m
+    blocked = turns = 0
+    for face in range(4):
+        di, dj, nxt = lat.cw_di[face], lat.cw_dj[face], (face - 1) % 4
+        ends_ok = lat.flat_left[face, : m - di, dj:] & lat.flat_left[nxt, di:, : m - dj]
+        for i, j in zip(*np.nonzero(ends_ok), strict=True):
+            node = face * mm + int(i) * m + int(j) + int(dj)
+            allowed = bool(lat.moves[node] >> 4 & 1)
+            assert allowed == rotation_feasible(grasp, lat.state(node), "cw")
+            turns += allowed
+            blocked += not allowed
+    assert turns > 100 and blocked > 0
