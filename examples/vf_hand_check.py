@@ -113,7 +113,7 @@ def set_mode(board: FrictionBoard, mode: FrictionMode) -> None:
         board.set_friction(finger, wanted[finger])
 
 
-def make_tick(hand: Hand, watchdog: Watchdog, start: float):
+def make_tick(hand: Hand, watchdog: Watchdog, start: float, max_pose_age: float):
     state = {"mode": None}
 
     def tick(now: float) -> dict:
@@ -123,7 +123,7 @@ def make_tick(hand: Hand, watchdog: Watchdog, start: float):
             set_mode(hand.friction_board, mode)
             state["mode"] = mode
         positions = hand.bus.read_positions()
-        stamped = hand.pose_source.latest()
+        stamped = hand.pose_source.latest(max_pose_age)
         watchdog.feed(stamped.stamp)
         swing = SWING * math.sin(2.0 * math.pi * 0.5 * t)
         goals = {n: math.radians(CENTRE_DEG[n]) + swing for n in ("left", "right")}
@@ -138,6 +138,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--log", default="sim_hand_check.jsonl", help="run log path (JSON lines)")
     parser.add_argument("--duration", type=float, default=5.0, help="run length, s")
     parser.add_argument("--seed", type=int, default=0, help="seed of the simulated noise")
+    parser.add_argument(
+        "--max-pose-age",
+        type=float,
+        default=0.2,
+        help="oldest object pose the loop accepts, s (default %(default)s)",
+    )
     real = parser.add_argument_group("real hand (with --real)")
     real.add_argument("--real", action="store_true", help="run on the hardware below")
     real.add_argument("--servo-port", help="Dynamixel adapter, e.g. /dev/u2d2")
@@ -170,8 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with RunLog(args.log, clock=hand.clock) as log:
             log.event("config", duration=args.duration, rate_hz=RATE_HZ, seed=args.seed)
-            hand.bus.set_torque(True)
-            watchdog = Watchdog(0.2, clock=hand.clock, name="object pose")
+            watchdog = Watchdog(args.max_pose_age, clock=hand.clock, name="object pose")
             guard = SafeStateGuard(
                 hand.bus,
                 EndPolicy.HOLD,
@@ -180,8 +185,13 @@ def main(argv: list[str] | None = None) -> int:
                 clock=hand.clock,
                 sleep=hand.sleep,
             )
+            try:
+                hand.bus.set_torque(True)
+            except BaseException:  # a motor that got torque must not be left with it
+                guard.apply("enabling torque failed")
+                raise
             result = run_loop(
-                make_tick(hand, watchdog, hand.clock()),
+                make_tick(hand, watchdog, hand.clock(), args.max_pose_age),
                 rate_hz=RATE_HZ,
                 duration=args.duration,
                 clock=hand.clock,

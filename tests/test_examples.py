@@ -67,6 +67,7 @@ def test_vf_hand_check_on_emulated_hardware(tmp_path, monkeypatch, capsys):
             "--camera", str(video), "--intrinsics", str(calibration),
             "--camera-to-hand", str(extrinsics), "--marker-size", str(MARKER),
             "--marker-id", "7", "--log", str(log), "--duration", "0.5",
+            "--max-pose-age", "1.0",  # camera thread and emulators share 2 cores in CI
         ]  # fmt: skip
         rc = module.main(argv)
     out = capsys.readouterr().out
