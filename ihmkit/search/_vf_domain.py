@@ -517,11 +517,12 @@ class VFPlanner:
             xy = by_side[FLAT_ON[a]]
             length += math.hypot(*(xy[i + 1, :2] - xy[i, :2]))
         switches = sum(MODES[a] != MODES[b] for a, b in zip(actions, actions[1:], strict=False))
-        vias = []
+        vias, run_start = [], 0
         for i, a in enumerate(actions):
             if i + 1 == len(actions) or actions[i + 1] != a:
-                steps = i + 1 - sum(v.steps for v in vias)
+                steps = i + 1 - run_start
                 vias.append(ViaPoint(ACTIONS[a], MODES[a], steps, states[i + 1], poses[i + 1]))
+                run_start = i + 1
         took = time.perf_counter() - t0 if elapsed is None else elapsed
         return Plan(
             actions=tuple(ACTIONS[a] for a in actions),
