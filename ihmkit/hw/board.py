@@ -4,7 +4,8 @@
 :class:`~ihmkit.hw.interfaces.GripperBoard` over the line protocol of
 :mod:`ihmkit.hw.board_protocol`. It takes an already-open ``serial.Serial``-like port
 (``read``, ``write``, ``in_waiting``, ``close``); :meth:`SerialBoard.open` builds the
-real one without resetting an Arduino-class board (see :func:`open_serial_port`).
+real one so that only the first open after plug-in can reset an Arduino-class board
+(see :func:`open_serial_port`).
 
 Each request is one transaction under a lock: stale input is drained first, the
 request goes out with a fresh sequence number, and the reply must carry that number
@@ -61,7 +62,7 @@ from ihmkit.hw.board_protocol import (
 )
 from ihmkit.state import Finger, Friction
 
-__all__ = ["SerialBoard", "open_serial_port", "DEFAULT_BAUDRATE"]
+__all__ = ["SerialBoard", "open_serial_port", "DEFAULT_BAUDRATE", "WRITE_TIMEOUT"]
 
 DEFAULT_BAUDRATE = 57600
 _POLL = 0.005  # s: the port's read timeout, i.e. the granularity of our deadlines
@@ -77,9 +78,16 @@ def _default_port_lister() -> Iterable[Any]:
     return list_ports.comports()
 
 
+_POSIX_TTY = sys.platform.startswith(("linux", "darwin", "freebsd"))
+"""True where the kernel asserts DTR/RTS on open and HUPCL can be cleared (termios)."""
+
+WRITE_TIMEOUT = 0.05
+"""s: longest a write may block (a board that stops reading); a line is ~11 ms of wire."""
+
+
 def _clear_hupcl(port: Any) -> None:
     """Clear HUPCL so that closing the port does not drop DTR (and reset the board)."""
-    if not sys.platform.startswith(("linux", "darwin", "freebsd")):
+    if not _POSIX_TTY:
         return
     import termios
 
@@ -93,23 +101,55 @@ def _clear_hupcl(port: Any) -> None:
         pass
 
 
+def _open_error(path: str, err: Exception) -> CommunicationError:
+    """Map a failed ``open()`` to the error a user can act on."""
+    code = getattr(err, "errno", None)
+    if code is None and err.args and isinstance(err.args[0], int):
+        code = err.args[0]
+    text = str(err)
+    if code == errno.EACCES:
+        return CommunicationError(
+            f"no permission to open serial port {path} ({text}); add yourself to the "
+            "'dialout' group (sudo usermod -aG dialout $USER, then log in again)"
+        )
+    if code in (errno.ENOENT, errno.ENXIO, errno.ENODEV):
+        return DisconnectedError(f"serial port {path} does not exist: {text}")
+    if code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK) or "lock" in text.lower():
+        return PortBusyError(f"serial port {path} is busy or locked: {text}")
+    return CommunicationError(f"cannot open serial port {path}: {text}")
+
+
 def open_serial_port(
     path: str,
     baudrate: int = DEFAULT_BAUDRATE,
     *,
     exclusive: bool = True,
-    dtr: bool = False,
+    dtr: bool | None = None,
+    rts: bool | None = None,
+    write_timeout: float = WRITE_TIMEOUT,
     serial_factory: Callable[[], Any] | None = None,
 ) -> Any:
-    """Open ``path`` as a ``serial.Serial`` without resetting an Arduino-class board.
+    """Open ``path`` as a ``serial.Serial`` so that at most the first open resets the board.
 
-    The port object is built unopened, DTR and RTS are set low *before* ``open()``
-    (Windows and macOS honour this, so the auto-reset capacitor sees no edge), the
-    port is locked exclusively, and on POSIX HUPCL is cleared so that closing the
-    port does not drop DTR either. On Linux the kernel still raises DTR when a
-    port is opened whose HUPCL was set, so the *first* open after plugging the
-    board in may reset it; later opens do not. :meth:`SerialBoard.handshake` copes
-    with both.
+    An Uno-class board resets on an *assertion* of DTR (a falling edge of the DTR#
+    pin through the auto-reset capacitor); de-asserting it does nothing. What happens:
+
+    * POSIX (Linux, macOS, FreeBSD), by default: pyserial's ``open()`` calls
+      ``os.open()``, in which the Linux kernel asserts DTR and RTS (on every open);
+      then it takes the ``flock``, sets the line (``tcsetattr``, HUPCL untouched),
+      writes the DTR and RTS levels asked for (``TIOCMBIS``: asserted, so no change
+      on Linux, the assertion itself elsewhere) and flushes the input. This function
+      then clears HUPCL, so closing the port leaves DTR and RTS asserted, and the
+      next open's assertion is no edge at all: only the first
+      open after plugging the board in (DTR idle until then) resets it, and
+      :meth:`SerialBoard.handshake` waits for its ``READY``. Later opens, and closes,
+      do not reset it.
+    * Windows, by default: DTR and RTS are set low *before* ``open()``, which Windows
+      honours (the lines never rise), so no open resets the board.
+
+    ``dtr=False`` on POSIX de-asserts DTR right after the kernel asserted it, so DTR
+    is idle at close and *every* open resets an Uno-class board; use it only for a
+    board that must not see DTR asserted.
 
     Parameters
     ----------
@@ -119,10 +159,14 @@ def open_serial_port(
         Line rate, baud.
     exclusive : bool
         Take an exclusive lock (POSIX ``flock``) so that no second process shares it.
-    dtr : bool
-        DTR level to open with. Keep False for boards with a USB-serial chip (Uno,
-        Nano, Mega: DTR pulses their RESET). Native-USB boards (Leonardo, Micro)
-        do not reset on DTR but send nothing until the host asserts it: use True.
+    dtr, rts : bool, optional
+        DTR and RTS levels to hold while the port is open. Default (None): asserted on
+        POSIX, as explained above; low on Windows. Native-USB boards (Leonardo, Micro)
+        do not reset on DTR but send nothing until the host asserts it: on Windows
+        pass ``dtr=True``. Adapters wired to reset on RTS behave like DTR ones.
+    write_timeout : float
+        Longest a write may block, s (a board that stops reading); a timed-out write
+        is a failed try of the transaction.
     serial_factory : callable, optional
         Builds the unopened port object (default ``serial.Serial``); for tests.
 
@@ -133,7 +177,7 @@ def open_serial_port(
     DisconnectedError
         If the device does not exist.
     CommunicationError
-        On any other failure to open.
+        On any other failure to open, e.g. no permission (join the ``dialout`` group).
     """
     import serial
 
@@ -142,22 +186,33 @@ def open_serial_port(
     port.port = path
     port.baudrate = int(baudrate)
     port.timeout = _POLL
-    port.write_timeout = 1.0  # a board that stops reading must not block us for ever
+    port.write_timeout = check_scalar("write_timeout", write_timeout, positive=True)
     port.exclusive = exclusive
-    port.dtr = bool(dtr)
-    port.rts = False
+    port.dtr = _POSIX_TTY if dtr is None else bool(dtr)
+    port.rts = _POSIX_TTY if rts is None else bool(rts)
     try:
         port.open()
     except (serial.SerialException, OSError) as err:
-        code = getattr(err, "errno", None)
-        text = str(err)
-        if code in (errno.EBUSY, errno.EAGAIN, errno.EACCES) or "lock" in text:
-            raise PortBusyError(f"serial port {path} is busy or locked: {text}") from err
-        if code in (errno.ENOENT, errno.ENXIO, errno.ENODEV):
-            raise DisconnectedError(f"serial port {path} does not exist: {text}") from err
-        raise CommunicationError(f"cannot open serial port {path}: {text}") from err
+        raise _open_error(path, err) from err
     _clear_hupcl(port)
     return port
+
+
+def _check_surface(finger: Any, friction: Any) -> tuple[Finger, Friction]:
+    try:
+        return Finger(finger), Friction(friction)
+    except ValueError as err:
+        raise ConfigurationError(
+            f"need a Finger and a Friction, got {finger!r} and {friction!r}"
+        ) from err
+
+
+def _retryable(code: int) -> bool:
+    """True for an ``ERR`` code that :attr:`ErrorCode.retryable` says a resend may cure."""
+    try:
+        return ErrorCode(code).retryable
+    except ValueError:  # a code this host does not know: not retried
+        return False
 
 
 class _BoardReset(PacketError):
@@ -206,7 +261,10 @@ class SerialBoard:
     -----
     Time bounds with the defaults: a board that stops answering raises
     :class:`~ihmkit.errors.CommTimeoutError` after ``tries * reply_timeout`` = 0.15 s
-    (plus ``switch_timeout`` per try for :meth:`set_friction`); an unplugged adapter
+    (plus ``switch_timeout`` per try for :meth:`set_friction`). A board that also stops
+    reading, so that writes block, adds the port's write timeout per try (with
+    :meth:`open`: :data:`WRITE_TIMEOUT`), at most
+    ``tries * (WRITE_TIMEOUT + reply_timeout)`` = 0.3 s in all. An unplugged adapter
     raises :class:`~ihmkit.errors.DisconnectedError` on the first read or write after
     it vanished, without retries (a few ms), so a 100 Hz loop sees it within a tick.
     A transaction at 57600 baud takes about 4 ms (``PING``) to 6 ms (``GQ``) of wire
@@ -227,7 +285,7 @@ class SerialBoard:
         clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:
-        if not isinstance(tries, int) or tries < 1:
+        if isinstance(tries, bool) or not isinstance(tries, int) or tries < 1:
             raise ConfigurationError(f"tries must be an int >= 1, got {tries!r}")
         self.tries = tries
         self.reply_timeout = check_scalar("reply_timeout", reply_timeout, positive=True)
@@ -263,23 +321,33 @@ class SerialBoard:
         usb_serial: str | None = None,
         handshake_timeout: float | None = 3.0,
         exclusive: bool = True,
-        dtr: bool = False,
+        dtr: bool | None = None,
+        rts: bool | None = None,
+        write_timeout: float = WRITE_TIMEOUT,
         serial_factory: Callable[[], Any] | None = None,
         port_lister: PortLister | None = None,
         **kwargs: Any,
     ) -> SerialBoard:
-        """Open the board at ``path`` without resetting it, and check that it answers.
+        """Open the board at ``path`` and check that it answers (the handshake).
 
-        ``usb_serial`` defaults to the serial number that ``port_lister`` reports for
-        ``path`` (none for a pty). ``handshake_timeout=None`` skips the handshake.
-        ``exclusive``, ``dtr`` and ``serial_factory`` go to :func:`open_serial_port`
-        (``dtr=True`` for native-USB boards such as the Leonardo), the other keyword
-        arguments to the constructor.
+        Only the first open after plugging the board in can reset it; the handshake
+        waits for the ``READY`` that follows. ``usb_serial`` defaults to the serial
+        number that ``port_lister`` reports for ``path`` (none for a pty).
+        ``handshake_timeout=None`` skips the handshake. ``exclusive``, ``dtr``, ``rts``,
+        ``write_timeout`` and ``serial_factory`` go to :func:`open_serial_port` (on
+        Windows, ``dtr=True`` for native-USB boards such as the Leonardo), the other
+        keyword arguments to the constructor.
         """
 
         def opener(device: str) -> Any:
             return open_serial_port(
-                device, baudrate, exclusive=exclusive, dtr=dtr, serial_factory=serial_factory
+                device,
+                baudrate,
+                exclusive=exclusive,
+                dtr=dtr,
+                rts=rts,
+                write_timeout=write_timeout,
+                serial_factory=serial_factory,
             )
 
         port = opener(path)
@@ -346,8 +414,15 @@ class SerialBoard:
         return self.identity
 
     def set_friction(self, finger: Finger, friction: Friction) -> None:
-        """Move one finger's surface; return once the board confirms the servo moved."""
-        finger, friction = Finger(finger), Friction(friction)
+        """Move one finger's surface; return once the board confirms the servo moved.
+
+        Raises
+        ------
+        ConfigurationError
+            If ``finger`` or ``friction`` is not a :class:`Finger` / :class:`Friction`
+            (or one of their values), before anything is sent.
+        """
+        finger, friction = _check_surface(finger, friction)
         frame = self._transact(
             lambda seq: encode_set_friction(seq, finger, friction),
             f"F {finger.name} {friction.name}",
@@ -560,8 +635,7 @@ class SerialBoard:
                     last = err
                     continue
                 if frame.is_error:
-                    code = frame.error_code()
-                    if code in (ErrorCode.CHECKSUM, ErrorCode.OVERFLOW):
+                    if _retryable(frame.error_code()):
                         self._counts["ChecksumError"] += 1
                         last = ChecksumError(f"board received a garbled {what} request")
                         continue

@@ -114,7 +114,7 @@ class ErrorCode(enum.IntEnum):
 
     @property
     def retryable(self) -> bool:
-        """True for wire faults a resend may cure."""
+        """True for wire faults a resend may cure (the driver resends on exactly these)."""
         return self in (ErrorCode.CHECKSUM, ErrorCode.OVERFLOW)
 
 
@@ -191,7 +191,7 @@ def encode_frame(seq: int, word: str, *args: object) -> bytes:
     Parameters
     ----------
     seq : int
-        Sequence number, 0..:data:`MAX_SEQ`.
+        Sequence number, 0..:data:`MAX_SEQ` (an int, not a bool).
     word : str
         Command or reply word.
     *args : object
@@ -200,11 +200,13 @@ def encode_frame(seq: int, word: str, *args: object) -> bytes:
     Raises
     ------
     ConfigurationError
-        If ``seq`` is out of range, a token is malformed, or the line exceeds
-        :data:`MAX_LINE`.
+        If ``seq`` is not an int in range, ``word`` is not a str, a token is
+        malformed, or the line exceeds :data:`MAX_LINE`.
     """
-    if not isinstance(seq, int) or not 0 <= seq <= MAX_SEQ:
+    if isinstance(seq, bool) or not isinstance(seq, int) or not 0 <= seq <= MAX_SEQ:
         raise ConfigurationError(f"seq must be an int in 0..{MAX_SEQ}, got {seq!r}")
+    if not isinstance(word, str):
+        raise ConfigurationError(f"word must be a str, got {word!r}")
     tokens = [str(seq), _check_token(word), *(_check_token(str(a)) for a in args)]
     body = " ".join(tokens).encode("ascii")
     line = body + b" *" + f"{crc8(body):02X}".encode("ascii") + b"\n"
@@ -216,14 +218,23 @@ def encode_frame(seq: int, word: str, *args: object) -> bytes:
 def decode_frame(line: bytes) -> Frame:
     """Parse one line (with or without its terminator) into a :class:`Frame`.
 
+    Parameters
+    ----------
+    line : bytes, bytearray or memoryview
+        The raw line as read from the port.
+
     Raises
     ------
+    ConfigurationError
+        If ``line`` is not bytes-like (a ``str`` must be encoded first).
     ChecksumError
         If the line is well formed but its CRC does not match.
     PacketError
         If the line is empty, too long, not ASCII, lacks the ``*CC`` trailer, or its
         ``seq`` is not a number in 0..:data:`MAX_SEQ`.
     """
+    if not isinstance(line, bytes | bytearray | memoryview):
+        raise ConfigurationError(f"decode_frame needs bytes, got {type(line).__name__}")
     raw = bytes(line)
     if len(raw) > MAX_LINE:
         raise PacketError(f"line of {len(raw)} bytes exceeds MAX_LINE={MAX_LINE}: {raw[:24]!r}...")
@@ -262,13 +273,19 @@ _FRICTION_TOKENS = {Friction.HIGH: "H", Friction.LOW: "L"}
 
 
 def finger_token(finger: Finger) -> str:
-    """``"L"`` or ``"R"``."""
-    return _FINGER_TOKENS[Finger(finger)]
+    """``"L"`` or ``"R"``; :class:`ConfigurationError` for anything but a finger."""
+    try:
+        return _FINGER_TOKENS[Finger(finger)]
+    except ValueError as err:
+        raise ConfigurationError(f"finger must be a Finger, got {finger!r}") from err
 
 
 def friction_token(friction: Friction) -> str:
-    """``"H"`` or ``"L"``."""
-    return _FRICTION_TOKENS[Friction(friction)]
+    """``"H"`` or ``"L"``; :class:`ConfigurationError` for anything but a friction."""
+    try:
+        return _FRICTION_TOKENS[Friction(friction)]
+    except ValueError as err:
+        raise ConfigurationError(f"friction must be a Friction, got {friction!r}") from err
 
 
 def _parse_finger(token: str) -> Finger:

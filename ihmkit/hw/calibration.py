@@ -237,11 +237,18 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
     Raises
     ------
     ConfigurationError
-        The file is not valid JSON, not a calibration, or of an unknown version.
+        The file does not exist (or is a directory), is not valid UTF-8 JSON, not a
+        calibration, or of an unknown version.
     """
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError) as err:
+        raise ConfigurationError(f"cannot read calibration file {path}: {err.strerror}") from err
+    except UnicodeDecodeError as err:
+        raise ConfigurationError(f"{path}: not UTF-8 text ({err})") from err
+    try:
+        data = json.loads(text)
     except json.JSONDecodeError as err:
         raise ConfigurationError(f"{path}: not valid JSON ({err})") from err
     try:

@@ -436,7 +436,9 @@ class ArucoPoseSource:
         StaleFeedbackError
             If no pose was ever seen, or the newest one is too old.
         """
-        limit = self.max_age if max_age is None else check_scalar("max_age", max_age)
+        limit = (
+            self.max_age if max_age is None else check_scalar("max_age", max_age, nonnegative=True)
+        )
         with self._lock:
             latest = self._latest
         cause = self._thread_error

@@ -675,11 +675,17 @@ class FakePoseSource(_Faulty):
         self._latest = StampedPose(pose, stamp)
 
     def latest(self, max_age: float | None = None) -> StampedPose:
-        """The newest pose; :class:`StaleFeedbackError` when none or older than ``max_age``."""
+        """The newest pose; :class:`StaleFeedbackError` when none or older than ``max_age``.
+
+        A ``max_age`` that is not a number >= 0 raises :class:`ConfigurationError`, as
+        :meth:`ihmkit.hw.camera.ArucoPoseSource.latest` does.
+        """
+        bound = (
+            self.max_age if max_age is None else check_scalar("max_age", max_age, nonnegative=True)
+        )
         self.faults.check("latest", "read")
         if self._latest is None:
             raise StaleFeedbackError("FakePoseSource: no pose observed yet")
-        bound = self.max_age if max_age is None else max_age
         if bound is not None:
             age = float(self.clock()) - self._latest.stamp
             if age > bound:

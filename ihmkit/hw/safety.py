@@ -56,11 +56,23 @@ class EndPolicy(enum.Enum):
     * ``PARK_THEN_RELEASE`` - move to the park positions, wait until they are reached or
       a deadline passes, then torque off.
     * ``TORQUE_OFF`` - torque off at once.
+
+    ``EndPolicy("hold")`` (a value, or a name in any case) builds one; anything else
+    raises :class:`~ihmkit.errors.ConfigurationError`.
     """
 
     HOLD = "hold"
     PARK_THEN_RELEASE = "park_then_release"
     TORQUE_OFF = "torque_off"
+
+    @classmethod
+    def _missing_(cls, value: object) -> EndPolicy:
+        if isinstance(value, str):
+            for member in cls:
+                if value.lower() in (member.value, member.name.lower()):
+                    return member
+        choices = ", ".join(repr(m.value) for m in cls)
+        raise ConfigurationError(f"end policy must be one of {choices}, got {value!r}")
 
 
 Report = Callable[[dict[str, Any]], None]
@@ -83,10 +95,13 @@ def _retry(action: Callable[[], Any], tries: int) -> Any:
 
 def _hold_one(bus: ServoBus, name: str, hold_current: float | None, tries: int) -> None:
     position = _retry(lambda: bus.read_positions([name])[name], tries)
+    # The goal goes first: a real bus turns torque off and back on around the mode's
+    # EEPROM write, and the servo must come back on towards here, not an old goal.
+    # (Ignored by a servo in velocity or current mode until the mode changes.)
+    _retry(lambda: bus.write_goal_positions({name: position}), tries)
     _retry(lambda: bus.set_operating_mode(name, OperatingMode.CURRENT_BASED_POSITION), tries)
     if hold_current is not None:
         _retry(lambda: bus.write_goal_currents({name: hold_current}), tries)
-    _retry(lambda: bus.write_goal_positions({name: position}), tries)
     _retry(lambda: bus.set_torque(True, [name]), tries)
 
 
@@ -94,6 +109,9 @@ def _park_one(
     bus: ServoBus, name: str, goal: float, hold_current: float | None, tries: int
 ) -> None:
     mode = OperatingMode.POSITION if hold_current is None else OperatingMode.CURRENT_BASED_POSITION
+    # As in _hold_one, the goal precedes the mode change (torque may come back on inside
+    # it); it is written again after, for a bus whose mode switch resets the goal.
+    _retry(lambda: bus.write_goal_positions({name: goal}), tries)
     _retry(lambda: bus.set_operating_mode(name, mode), tries)
     if hold_current is not None:
         _retry(lambda: bus.write_goal_currents({name: hold_current}), tries)
@@ -152,11 +170,12 @@ def apply_end_policy(
 
     Per motor, each step below gets ``tries`` attempts:
 
-    * ``HOLD``: read the present position, set current-based position mode, write the
-      goal current (when ``hold_current`` is given), write the goal position = present
-      position, torque on. If any step fails: torque off instead.
-    * ``PARK_THEN_RELEASE``: set position mode (current-based when ``hold_current``
-      is given), goal current, goal = park position, torque on; then wait (polling
+    * ``HOLD``: read the present position, write the goal position = present position,
+      set current-based position mode, write the goal current (when ``hold_current``
+      is given), torque on. If any step fails: torque off instead.
+    * ``PARK_THEN_RELEASE``: goal = park position, set position mode (current-based
+      when ``hold_current`` is given), goal current, goal = park position again (a
+      mode switch may reset it), torque on; then wait (polling
       positions) until every parked motor is within 0.02 rad of its goal or
       ``park_timeout`` passes; then torque off each. A motor that cannot be parked is
       torqued off at once.
@@ -164,14 +183,15 @@ def apply_end_policy(
 
     The ``HOLD`` sequence changes the operating mode with torque on; a driver whose
     servo needs torque off for that (an EEPROM field) turns it off and back on inside
-    ``set_operating_mode``.
+    ``set_operating_mode``, which is why the hold goal is written before the mode: the
+    servo never re-enables torque towards an old goal.
 
     Parameters
     ----------
     bus : ServoBus
         The servos to make safe.
-    policy : EndPolicy
-        The end state.
+    policy : EndPolicy or str
+        The end state (or its value, ``"hold"``).
     park_positions : mapping of str to float, optional
         Park position of each motor, rad; required (for every motor) by
         ``PARK_THEN_RELEASE``.
@@ -202,14 +222,14 @@ def apply_end_policy(
     Raises
     ------
     ConfigurationError
-        Before touching any motor, when ``tries < 1`` or park positions are missing.
+        Before touching any motor, when ``tries < 1``, ``policy`` is not an end policy
+        or park positions are missing.
     KeyboardInterrupt
         Re-raised only after every motor has been treated, when one arrived meanwhile.
     """
     if isinstance(tries, bool) or not isinstance(tries, int) or tries < 1:
         raise ConfigurationError(f"tries must be an int >= 1, got {tries!r}")
-    if not isinstance(policy, EndPolicy):
-        raise ConfigurationError(f"policy must be an EndPolicy, got {policy!r}")
+    policy = EndPolicy(policy)
     todo = tuple(bus.motor_names if names is None else names)
     if hold_current is not None:
         hold_current = check_scalar("hold_current", hold_current, nonnegative=True)
@@ -300,8 +320,8 @@ class SafeStateGuard:
     ----------
     bus : ServoBus
         The servos to protect.
-    policy : EndPolicy
-        The end state.
+    policy : EndPolicy or str
+        The end state (or its value, ``"hold"``).
     log : RunLog, optional
         Where to record what was done.
     **kwargs
@@ -322,8 +342,7 @@ class SafeStateGuard:
         sleep: Callable[[float], None] = time.sleep,
         park_timeout: float = 2.0,
     ) -> None:
-        if not isinstance(policy, EndPolicy):
-            raise ConfigurationError(f"policy must be an EndPolicy, got {policy!r}")
+        policy = EndPolicy(policy)
         if isinstance(tries, bool) or not isinstance(tries, int) or tries < 1:
             raise ConfigurationError(f"tries must be an int >= 1, got {tries!r}")
         if policy is EndPolicy.PARK_THEN_RELEASE:
@@ -428,7 +447,7 @@ class Watchdog:
 
     def age(self, now: float | None = None) -> float:
         """Age of the latest feedback (or time since arming, when none came), s."""
-        now = float(self.clock()) if now is None else float(now)
+        now = float(self.clock()) if now is None else check_scalar("now", now)
         ref = self._armed_at if self.last_stamp is None else self.last_stamp
         return now - ref
 
@@ -590,8 +609,15 @@ class RunLog:
 
 
 def _iter_lines(path: Path) -> Iterator[tuple[int, str]]:
-    with open(path, encoding="utf-8") as f:
-        yield from enumerate(f, start=1)
+    try:
+        f = open(path, encoding="utf-8")  # noqa: SIM115 - closed below
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError) as err:
+        raise ConfigurationError(f"cannot read run log {path}: {err.strerror}") from err
+    with f:
+        try:
+            yield from enumerate(f, start=1)
+        except UnicodeDecodeError as err:
+            raise ConfigurationError(f"run log {path} is not UTF-8 text: {err}") from err
 
 
 def read_run_log(path: str | os.PathLike, *, strict: bool = False) -> list[dict[str, Any]]:
@@ -614,7 +640,8 @@ def read_run_log(path: str | os.PathLike, *, strict: bool = False) -> list[dict[
     Raises
     ------
     ConfigurationError
-        When any other line is not a JSON object (the file is corrupt).
+        When the file does not exist (or is a directory), or any other line is not a
+        JSON object (the file is corrupt).
     """
     path = Path(path)
     records: list[dict[str, Any]] = []

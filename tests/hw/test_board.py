@@ -1,5 +1,6 @@
 """SerialBoard, the real pyserial driver, against the board emulator on a pty."""
 
+import errno
 import os
 import shutil
 import subprocess
@@ -24,8 +25,9 @@ from ihmkit.errors import (  # noqa: E402
     PortBusyError,
     SafetyLimitError,
 )
+from ihmkit.hw import board as board_module  # noqa: E402
 from ihmkit.hw import board_protocol as bp  # noqa: E402
-from ihmkit.hw.board import SerialBoard  # noqa: E402
+from ihmkit.hw.board import WRITE_TIMEOUT, SerialBoard  # noqa: E402
 from ihmkit.hw.board_emulator import DEFAULT_IDENTITY, BoardEmulator  # noqa: E402
 from ihmkit.hw.interfaces import FrictionBoard, GripperBoard  # noqa: E402
 from ihmkit.state import Finger, Friction  # noqa: E402
@@ -304,21 +306,105 @@ def test_reconnect_needs_a_serial_number(board):
         board.reconnect()
 
 
-def test_open_does_not_reset_the_board(emu):
-    seen = {}
+class RecordingSerial(serial.Serial):
+    """pyserial, noting the settings it was given when open() was called."""
 
-    class RecordingSerial(serial.Serial):
-        def open(self):
-            seen["dtr"], seen["rts"], seen["exclusive"] = self.dtr, self.rts, self.exclusive
-            super().open()
+    seen: dict = {}
 
+    def open(self):
+        RecordingSerial.seen = {
+            "dtr": self.dtr,
+            "rts": self.rts,
+            "exclusive": self.exclusive,
+            "write_timeout": self.write_timeout,
+        }
+        super().open()
+
+
+def test_port_settings(emu, monkeypatch):
     with SerialBoard.open(emu.port, serial_factory=RecordingSerial, port_lister=list) as b:
-        assert seen == {"dtr": False, "rts": False, "exclusive": True}
+        # POSIX: DTR and RTS stay asserted, as the kernel's open() left them.
+        assert RecordingSerial.seen == {
+            "dtr": True,
+            "rts": True,
+            "exclusive": True,
+            "write_timeout": WRITE_TIMEOUT,
+        }
         cflag = termios.tcgetattr(b.port.fileno())[2]
         assert cflag & termios.HUPCL == 0  # closing will not drop DTR either
     assert emu.resets == 0
+    with SerialBoard.open(emu.port, dtr=False, serial_factory=RecordingSerial, port_lister=list):
+        assert RecordingSerial.seen["dtr"] is False  # the explicit option is kept
+    monkeypatch.setattr(board_module, "_POSIX_TTY", False)  # as on Windows
+    with SerialBoard.open(emu.port, serial_factory=RecordingSerial, port_lister=list):
+        assert RecordingSerial.seen["dtr"] is False and RecordingSerial.seen["rts"] is False
     with SerialBoard.open(emu.port, dtr=True, serial_factory=RecordingSerial, port_lister=list):
-        assert seen["dtr"] is True  # native-USB boards need DTR to send
+        assert RecordingSerial.seen["dtr"] is True  # native-USB boards need DTR to send
+
+
+class AdapterLines:
+    """The DTR line of one USB-serial adapter and the Uno-class board behind it."""
+
+    def __init__(self) -> None:
+        self.dtr = False  # idle after plug-in
+        self.resets = 0
+
+    def drive_dtr(self, level: bool) -> None:
+        if level and not self.dtr:
+            self.resets += 1  # an assertion edge through the auto-reset capacitor
+        self.dtr = level
+
+
+def linux_serial(lines: AdapterLines) -> type:
+    """pyserial on a pty, with DTR driven as Linux's tty layer drives a real adapter."""
+
+    class LinuxSerial(serial.Serial):
+        def _reconfigure_port(self, force_update=False):
+            if not self.is_open:  # inside open(): the kernel's open() asserted DTR
+                lines.drive_dtr(True)
+            super()._reconfigure_port(force_update)
+
+        def _update_dtr_state(self):  # TIOCMBIS / TIOCMBIC (a pty has no DTR)
+            lines.drive_dtr(bool(self._dtr_state))
+
+        def close(self):
+            if self.fd is not None and termios.tcgetattr(self.fd)[2] & termios.HUPCL:
+                lines.drive_dtr(False)  # the kernel drops DTR on the last close
+            super().close()
+
+    return LinuxSerial
+
+
+def test_only_the_first_open_after_plug_in_resets_the_board(emu):
+    lines = AdapterLines()
+    for _ in range(3):
+        with SerialBoard.open(emu.port, serial_factory=linux_serial(lines), port_lister=list) as b:
+            b.ping()
+            assert lines.dtr
+    assert lines.resets == 1  # the first open; later opens and closes do not reset it
+    assert lines.dtr  # left asserted after the last close
+
+    lines = AdapterLines()  # dtr=False: de-asserted after each open, so each open resets
+    for _ in range(3):
+        with SerialBoard.open(
+            emu.port, dtr=False, serial_factory=linux_serial(lines), port_lister=list
+        ):
+            pass
+    assert lines.resets == 3
+
+
+def test_no_permission_advises_the_dialout_group():
+    class DeniedSerial(serial.Serial):
+        def open(self):
+            raise serial.SerialException(
+                errno.EACCES, f"could not open port {self.port}: [Errno 13] Permission denied"
+            )
+
+    with pytest.raises(CommunicationError, match="dialout") as info:
+        SerialBoard.open("/dev/ttyACM7", serial_factory=DeniedSerial, port_lister=list)
+    assert not isinstance(info.value, PortBusyError)
+    assert "/dev/ttyACM7" in str(info.value)
+    assert isinstance(info.value.__cause__, serial.SerialException)
 
 
 def test_port_is_exclusive(board, emu):
@@ -330,6 +416,89 @@ def test_port_is_exclusive(board, emu):
 def test_missing_port_is_named():
     with pytest.raises(DisconnectedError, match="ihmkit-no-such-port"):
         SerialBoard.open("/dev/ihmkit-no-such-port", port_lister=list)
+
+
+@pytest.mark.parametrize(
+    ("finger", "friction"),
+    [("bogus", Friction.LOW), (Finger.LEFT, "sticky"), (None, None), (1, 2)],
+    ids=["finger", "friction", "none", "ints"],
+)
+def test_bad_surface_is_refused_before_sending(board, emu, finger, friction):
+    sent = len(emu.requests)
+    with pytest.raises(ConfigurationError):
+        board.set_friction(finger, friction)
+    assert len(emu.requests) == sent
+    board.set_friction("left", "low")  # the enums' values are accepted
+    assert emu.friction[Finger.LEFT] is Friction.LOW
+
+
+@pytest.mark.parametrize("tries", [True, False, 0, -1, 1.5, "3"])
+def test_bad_tries_are_refused(tries):
+    with pytest.raises(ConfigurationError, match="tries"):
+        SerialBoard(ScriptedPort(lambda frame: b""), tries=tries)
+
+
+class ScriptedPort:
+    """An in-memory port: each request line written is answered by ``respond(frame)``."""
+
+    def __init__(self, respond, write_error=None):
+        self.respond = respond
+        self.write_error = write_error
+        self.timeout = None
+        self.rx = bytearray()
+        self.written = []
+
+    @property
+    def in_waiting(self):
+        return len(self.rx)
+
+    def read(self, size):
+        out = bytes(self.rx[:size])
+        del self.rx[:size]
+        return out
+
+    def write(self, data):
+        self.written.append(data)
+        if self.write_error is not None:
+            raise self.write_error
+        self.rx += self.respond(bp.decode_frame(data))
+        return len(data)
+
+    def close(self):
+        pass
+
+
+def test_resends_exactly_on_the_retryable_error_codes(monkeypatch):
+    """The driver follows ErrorCode.retryable, the one definition of the set."""
+    retried = {bp.ErrorCode.UNKNOWN, bp.ErrorCode.ARGS}  # not the real set: who follows it?
+    monkeypatch.setattr(bp.ErrorCode, "retryable", property(lambda code: code in retried))
+    for code in bp.ErrorCode:
+        replies = iter([bp.encode_error, lambda seq, _code: bp.encode_ok(seq)])
+        port = ScriptedPort(lambda frame, r=replies, c=code: next(r)(frame.seq, c))
+        with SerialBoard(port, tries=2, reply_timeout=0.05) as b:
+            if code in retried:
+                b.ping()  # the resend is answered OK
+                assert len(port.written) == 2
+            else:
+                with pytest.raises((CommunicationError, ConfigurationError), match="refused"):
+                    b.ping()
+                assert len(port.written) == 1
+
+
+def test_write_timeouts_are_bounded_tries():
+    """A board that stops reading: each try costs at most the write timeout."""
+    port = ScriptedPort(lambda frame: b"", write_error=serial.SerialTimeoutException("stuck"))
+    with SerialBoard(port, tries=3, reply_timeout=0.05) as b:
+        with pytest.raises(CommTimeoutError, match="3 tries") as info:
+            b.ping()
+        assert info.value.tries == 3
+        assert len(port.written) == 3
+        assert b.error_counts["CommTimeoutError"] == 3
+    # The bound SerialBoard documents for its defaults (tries=3, reply_timeout=0.05 s):
+    assert "tries * (WRITE_TIMEOUT + reply_timeout)`` = 0.3 s" in " ".join(
+        SerialBoard.__doc__.split()
+    )
+    assert 3 * (WRITE_TIMEOUT + 0.05) == pytest.approx(0.3)
 
 
 def test_close_is_idempotent(board):

@@ -96,6 +96,44 @@ def test_encode_rejects_bad_input():
         bp.encode_command_separation(1, float("nan"))
 
 
+@pytest.mark.parametrize("seq", [True, False, 1.0, "1", None, -1], ids=repr)
+def test_encode_rejects_a_seq_that_is_not_an_int(seq):
+    with pytest.raises(ConfigurationError, match="seq"):
+        bp.encode_frame(seq, "PING")  # True would be sent as b"True PING ..."
+
+
+@pytest.mark.parametrize("word", [5, None, b"PING"], ids=repr)
+def test_encode_rejects_a_word_that_is_not_a_str(word):
+    with pytest.raises(ConfigurationError, match="word"):
+        bp.encode_frame(1, word)
+
+
+@pytest.mark.parametrize("line", ["1 PING *F7\n", None, 11, [49]], ids=repr)
+def test_decode_rejects_what_is_not_bytes(line):
+    with pytest.raises(ConfigurationError, match="bytes"):
+        bp.decode_frame(line)
+
+
+def test_decode_accepts_bytes_like():
+    for line in (bytearray(b"1 PING *F7\n"), memoryview(b"1 PING *F7\n")):
+        assert bp.decode_frame(line) == bp.Frame(1, "PING")
+
+
+def test_tokens_refuse_what_is_not_a_finger_or_friction():
+    with pytest.raises(ConfigurationError, match="finger"):
+        bp.encode_set_friction(1, "bogus", Friction.LOW)
+    with pytest.raises(ConfigurationError, match="friction"):
+        bp.encode_set_friction(1, Finger.LEFT, "sticky")
+    assert bp.encode_set_friction(1, "left", "low") == bp.encode_frame(1, "F", "L", "L")
+
+
+def test_retryable_codes():
+    assert {c for c in bp.ErrorCode if c.retryable} == {
+        bp.ErrorCode.CHECKSUM,
+        bp.ErrorCode.OVERFLOW,
+    }
+
+
 def test_next_seq_wraps_and_skips_zero():
     assert bp.next_seq(0) == 1
     assert bp.next_seq(254) == 255

@@ -210,6 +210,9 @@ def test_camera_goes_stale(rng):
         with pytest.raises(StaleFeedbackError, match="s old"):
             source.latest()
         assert source.latest(max_age=1.0).stamp == 0.0  # a looser caller still gets it
+        for bad in (-1.0, "x"):  # as FakePoseSource.latest refuses them
+            with pytest.raises(ConfigurationError, match="max_age"):
+                source.latest(max_age=bad)
 
 
 def test_background_thread_updates_and_stops(rng):

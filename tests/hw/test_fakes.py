@@ -327,6 +327,43 @@ def test_pose_source_staleness_and_noise():
     assert noisy[0].latest().pose != Pose2D(0.0, 0.0, 0.0)
 
 
+@pytest.mark.parametrize("max_age", ["x", -0.1, float("nan"), None], ids=repr)
+def test_pose_source_refuses_a_bad_max_age(max_age):
+    src = FakePoseSource(ManualClock())
+    src.push(Pose2D(0.0, 0.1, 0.0))
+    if max_age is None:
+        assert src.latest(max_age).pose.y == 0.1  # None: the default bound
+        return
+    with pytest.raises(ConfigurationError, match="max_age"):
+        src.latest(max_age)
+
+
+@pytest.mark.parametrize(
+    ("finger", "friction"),
+    [("bogus", Friction.LOW), (Finger.LEFT, "sticky"), (None, None), (1, 2)],
+    ids=["finger", "friction", "none", "ints"],
+)
+def test_friction_board_refuses_a_bad_surface(finger, friction):
+    board = FakeFrictionBoard(lambda dt: None, switch_delay=0.0)
+    with pytest.raises(ConfigurationError):  # as SerialBoard.set_friction does
+        board.set_friction(finger, friction)
+    assert board.switches == 0
+    board.set_friction("left", "low")
+    assert board.true_friction()[Finger.LEFT] is Friction.LOW
+
+
+def test_a_bare_str_of_names_is_refused(two_servo_bus):
+    bus = two_servo_bus
+    for call in (
+        lambda: bus.read_positions("left"),
+        lambda: bus.read_currents("left"),
+        lambda: bus.set_torque(True, "left"),
+    ):
+        with pytest.raises(ConfigurationError, match="str"):
+            call()
+    assert not bus.true_state("left")["torque"]
+
+
 def test_pose_source_faults():
     clock = ManualClock()
     src = FakePoseSource(clock)

@@ -146,6 +146,79 @@ def test_bad_arguments_raise_before_touching_motors(bus):
     assert torque(bus, "left") and torque(bus, "right")
 
 
+@pytest.mark.parametrize("policy", ["bogus", "", None, 3], ids=repr)
+def test_a_bad_policy_is_a_configuration_error(bus, policy):
+    with pytest.raises(ConfigurationError, match="end policy"):
+        EndPolicy(policy)
+    with pytest.raises(ConfigurationError, match="end policy"):
+        apply_end_policy(bus, policy)
+    with pytest.raises(ConfigurationError, match="end policy"):
+        SafeStateGuard(bus, policy)
+    assert torque(bus, "left") and torque(bus, "right")  # nothing was touched
+
+
+def test_a_policy_may_be_given_by_value_or_name(bus):
+    assert EndPolicy("hold") is EndPolicy("HOLD") is EndPolicy.HOLD
+    assert apply_end_policy(bus, "torque_off") == {}
+    assert not torque(bus, "left") and not torque(bus, "right")
+    assert SafeStateGuard(bus, "Torque_Off").policy is EndPolicy.TORQUE_OFF
+
+
+class CallLog:
+    """A bus wrapper that records each write call as ``(method, motor)``."""
+
+    def __init__(self, bus):
+        self._bus = bus
+        self.calls = []
+
+    def __getattr__(self, name):
+        attr = getattr(self._bus, name)
+        if not name.startswith(("write_", "set_")):
+            return attr
+
+        def logged(*args, **kwargs):
+            first = args[0]
+            if name == "set_torque":
+                first = args[1]
+            motors = [first] if isinstance(first, str) else list(first)
+            self.calls.extend((name, m) for m in motors)
+            return attr(*args, **kwargs)
+
+        return logged
+
+
+def _first(calls, method, motor):
+    return calls.index((method, motor))
+
+
+def test_hold_writes_the_goal_before_changing_the_mode(bus):
+    """A real bus toggles torque for the mode's EEPROM write: the goal must be set first."""
+    log = CallLog(bus)
+    assert apply_end_policy(log, EndPolicy.HOLD, hold_current=0.4) == {}
+    for name in bus.motor_names:
+        goal = _first(log.calls, "write_goal_positions", name)
+        mode = _first(log.calls, "set_operating_mode", name)
+        current = _first(log.calls, "write_goal_currents", name)
+        torque_on = _first(log.calls, "set_torque", name)
+        assert goal < mode < current < torque_on
+    assert bus.true_state("left")["mode"] is OperatingMode.CURRENT_BASED_POSITION
+
+
+def test_park_writes_the_goal_before_changing_the_mode(bus):
+    clock = ManualClock(bus)
+    log = CallLog(bus)
+    park = {"left": 0.3, "right": -0.2}
+    failures = apply_end_policy(
+        log, EndPolicy.PARK_THEN_RELEASE, park_positions=park, clock=clock, sleep=clock.sleep
+    )
+    assert failures == {}
+    for name in bus.motor_names:
+        assert _first(log.calls, "write_goal_positions", name) < _first(
+            log.calls, "set_operating_mode", name
+        )
+        assert bus.true_state(name)["position"] == pytest.approx(park[name], abs=0.02)
+
+
 def test_interrupt_during_safe_state_finishes_the_other_motors(bus):
     bus.fail_next(1, exc=KeyboardInterrupt(), target="left")
     with pytest.raises(KeyboardInterrupt):
@@ -223,6 +296,34 @@ def test_watchdog():
     assert dog.age() == 0.0
     with pytest.raises(ConfigurationError):
         Watchdog(0.0)
+
+
+@pytest.mark.parametrize("now", ["x", float("nan"), [1.0]], ids=repr)
+def test_watchdog_refuses_a_bad_time(now):
+    dog = Watchdog(0.1, clock=ManualClock())
+    with pytest.raises(ConfigurationError, match="now"):
+        dog.check(now)
+    with pytest.raises(ConfigurationError, match="now"):
+        dog.age(now)
+
+
+def test_missing_files_are_configuration_errors_naming_the_path(tmp_path):
+    from ihmkit.hw.calibration import load_calibration
+
+    missing = tmp_path / "nope.jsonl"
+    for read in (read_run_log, load_calibration):
+        with pytest.raises(ConfigurationError, match="nope.jsonl") as info:
+            read(missing)
+        assert isinstance(info.value.__cause__, FileNotFoundError)
+        with pytest.raises(ConfigurationError, match=str(tmp_path.name)):
+            read(tmp_path)  # a directory
+
+
+def test_run_log_that_is_not_text_is_corrupt(tmp_path):
+    path = tmp_path / "binary.jsonl"
+    path.write_bytes(b'{"seq":0}\n\xff\xfe\x00garbage\n')
+    with pytest.raises(ConfigurationError, match="UTF-8"):
+        read_run_log(path)
 
 
 @dataclasses.dataclass(frozen=True)
