@@ -257,8 +257,9 @@ def open_port_handler(
     PortBusyError, DisconnectedError, CommunicationError
         The port is owned by someone else, does not exist, or cannot be opened.
     ConfigurationError
-        The baud rate is not one the SDK supports.
+        The baud rate is not a positive int, or not one the SDK supports.
     """
+    baudrate = _check_baudrate(baudrate)
     timer = read_latency_timer_ms(port)
     if warn_latency:
         _warn_latency(port, timer)
@@ -266,7 +267,7 @@ def open_port_handler(
         latency_ms = SDK_LATENCY_MS if timer is None else max(4.0, float(timer))
     handler = make_port_handler(port, latency_ms=latency_ms, exclusive=exclusive)
     try:
-        ok = handler.setBaudRate(int(baudrate))
+        ok = handler.setBaudRate(baudrate)
     except _PORT_ERRORS as err:
         raise _port_error(port, err) from err
     if not ok:
@@ -391,6 +392,15 @@ def _status_ids(data: bytes) -> list[int]:
     return ids
 
 
+def _check_baudrate(baudrate: int) -> int:
+    """``baudrate`` if it is a positive int (bits per second), else ConfigurationError."""
+    if isinstance(baudrate, bool) or not isinstance(baudrate, int) or baudrate <= 0:
+        raise ConfigurationError(
+            f"baudrate must be a positive int (bits per second, e.g. 57600), got {baudrate!r}"
+        )
+    return baudrate
+
+
 def _check_protocol(protocol: float) -> float:
     try:
         value = float(protocol)
@@ -436,8 +446,10 @@ def _comm_failure(result: int, ids: tuple[int, ...]) -> _Failure:
         )
     if result == _COMM_PORT_BUSY:
         return _Failure(PortBusyError, "SDK reports the port in use", ids)
-    if result in (_COMM_TX_FAIL, _COMM_RX_FAIL):
+    if result == _COMM_TX_FAIL:
         return _Failure(CommunicationError, "could not transmit the instruction packet", ids)
+    if result == _COMM_RX_FAIL:
+        return _Failure(CommunicationError, "could not receive the status packet", ids)
     if result == _COMM_TX_ERROR:
         return _Failure(PacketError, "instruction packet rejected by the SDK", ids, retry=False)
     if result == _COMM_NOT_AVAILABLE:

@@ -93,9 +93,6 @@ class EmulatedServo:
         raw = to_unsigned(int(value), fld.size) if value < 0 else int(value)
         self.table[fld.address : fld.address + fld.size] = raw.to_bytes(fld.size, "little")
 
-    def has(self, name: str) -> bool:
-        return name in self.spec.table
-
     def _power_on_defaults(self) -> None:
         spec = self.spec
         eeprom = bytes(self.table[: spec.eeprom_end])
@@ -105,7 +102,7 @@ class EmulatedServo:
         else:
             self.set("model_number", spec.model_number)
             self.set("id", self.id)
-            self.set("return_delay_time", 250 if spec.protocol == 2.0 else 250)
+            self.set("return_delay_time", 250)  # 500 us, the factory default of both
             if spec.protocol == 2.0:
                 self.set("firmware_version", 48)
                 self.set("baud_rate", 1)
@@ -121,11 +118,10 @@ class EmulatedServo:
                 self.set("ccw_angle_limit", spec.max_ticks)
                 self.set("max_torque", 1023)
                 self.set("alarm_shutdown", 0x24)
+        self.set("goal_position", round(self.pos))
         if spec.protocol == 2.0:
-            self.set("goal_position", round(self.pos))
             self.set("present_input_voltage", 120)
         else:
-            self.set("goal_position", round(self.pos))
             self.set("torque_limit", self.get("max_torque"))
             self.set("present_voltage", 120)
         self.set("present_temperature", 30)

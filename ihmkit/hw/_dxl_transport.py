@@ -15,6 +15,7 @@ The mixin expects these attributes of the bus: ``_port`` (SDK port handler), ``_
 from __future__ import annotations
 
 import inspect
+import operator
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
@@ -23,6 +24,7 @@ from ihmkit.errors import (
     ChecksumError,
     CommTimeoutError,
     CommunicationError,
+    ConfigurationError,
     DisconnectedError,
     IhmkitError,
     PacketError,
@@ -84,17 +86,18 @@ class _Transactions:
         attempt = 0
         while attempt < tries:
             attempt += 1
-            try:
-                with self._lock:
+            with self._lock:
+                try:
                     return self._guarded(op, ids)
-            except _Failure as failure:
-                last = failure
-                for dxl_id in failure.ids or ids:
-                    motor = self._by_id.get(dxl_id)
-                    if motor is not None:
-                        self._errors[motor.name] += 1
-                if not failure.retry:
-                    break
+                except _Failure as failure:
+                    last = failure
+                    # counted under the bus lock: threads share the bus and its counters
+                    for dxl_id in failure.ids or ids:
+                        motor = self._by_id.get(dxl_id)
+                        if motor is not None:
+                            self._errors[motor.name] += 1
+                    if not failure.retry:
+                        break
         assert last is not None
         if last.kind is CommTimeoutError:
             self._drain()
@@ -240,6 +243,26 @@ class _Transactions:
         raw = int.from_bytes(data, "little")
         return to_signed(raw, fld.size) if fld.signed else raw
 
+    @staticmethod
+    def _checked_value(m: MotorConfig, field: str, value: Any) -> int:
+        """``value`` as an int in the range of ``field``, or raise ConfigurationError."""
+        lo, hi = m.spec.field(field).value_range
+        try:
+            number = operator.index(value)
+        except TypeError:
+            number = None
+        if isinstance(value, bool) or number is None or not lo <= number <= hi:
+            raise ConfigurationError(
+                f"{field}={value!r} for motor {m.name!r} (id {m.id}) is out of range: the "
+                f"{m.model}'s {field} takes an int in {lo}..{hi}; nothing sent"
+            )
+        return number
+
+    @classmethod
+    def _encode(cls, m: MotorConfig, field: str, value: Any) -> int:
+        """The unsigned register value of ``value`` (range-checked) for ``field``."""
+        return to_unsigned(cls._checked_value(m, field, value), m.spec.field(field).size)
+
     def _write(
         self,
         m: MotorConfig,
@@ -251,8 +274,7 @@ class _Transactions:
     ) -> int:
         """Write one field of one motor and check its status; return the error byte."""
         fld = m.spec.field(field)
-        raw = to_unsigned(int(value), fld.size) if value < 0 else int(value)
-        data = list(raw.to_bytes(fld.size, "little"))
+        data = list(self._encode(m, field, value).to_bytes(fld.size, "little"))
 
         def op() -> int:
             result, error = self._ph.writeTxRx(self._port, m.id, fld.address, fld.size, data)
@@ -312,8 +334,7 @@ class _Transactions:
 
         params = {}
         for m, value in values.items():
-            raw = to_unsigned(int(value), fld.size) if value < 0 else int(value)
-            params[m.id] = list(raw.to_bytes(fld.size, "little"))
+            params[m.id] = list(self._encode(m, field, value).to_bytes(fld.size, "little"))
 
         def op() -> None:
             group = dynamixel_sdk.GroupSyncWrite(self._port, self._ph, fld.address, fld.size)

@@ -18,7 +18,7 @@ Conventions
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from types import MappingProxyType
@@ -74,6 +74,14 @@ class Field:
     address: int
     size: int
     signed: bool = False
+
+    @property
+    def value_range(self) -> tuple[int, int]:
+        """``(lo, hi)``, the values the field holds (two's complement when ``signed``)."""
+        bits = 8 * self.size
+        if self.signed:
+            return -(1 << (bits - 1)), (1 << (bits - 1)) - 1
+        return 0, (1 << bits) - 1
 
 
 def _table(entries: dict[str, tuple[int, int] | tuple[int, int, bool]]) -> Mapping[str, Field]:
@@ -308,7 +316,7 @@ MODELS: Mapping[str, ModelSpec] = MappingProxyType(
         ),
         "RX-10": ModelSpec(
             name="RX-10",
-            model_number=12,
+            model_number=10,
             protocol=1.0,
             rad_per_tick=_RX_TICK,
             center_ticks=512,
@@ -455,7 +463,7 @@ class MotorConfig:
     id : int
         Dynamixel ID, 0-252.
     model : str
-        Model name, a key of :data:`MODELS`.
+        Model name, a key of :data:`MODELS` (not a model number).
     direction : int
         ``+1`` or ``-1``: sign of the joint angle relative to the motor angle.
     offset : float
@@ -483,11 +491,23 @@ class MotorConfig:
             raise ConfigurationError(f"motor name must be a non-empty string, got {self.name!r}")
         if isinstance(self.id, bool) or not isinstance(self.id, int) or not 0 <= self.id <= 252:
             raise ConfigurationError(f"motor {self.name!r}: id must be an int in 0..252")
-        spec = model_spec(self.model)
+        if not isinstance(self.model, str) or self.model not in MODELS:
+            known = ", ".join(sorted(MODELS))
+            raise ConfigurationError(
+                f"motor {self.name!r}: model must be a model name, one of {known}; "
+                f"got {self.model!r}"
+            )
+        spec = MODELS[self.model]
         if self.direction not in (1, -1):
             raise ConfigurationError(f"motor {self.name!r}: direction must be +1 or -1")
         object.__setattr__(self, "offset", check_scalar(f"motor {self.name!r} offset", self.offset))
-        lo, hi = check_range(f"motor {self.name!r} position_limits", *self.position_limits)
+        limits = self.position_limits
+        if isinstance(limits, str | bytes) or not isinstance(limits, Sequence) or len(limits) != 2:
+            raise ConfigurationError(
+                f"motor {self.name!r}: position_limits must be a pair (lo, hi) of joint "
+                f"angles, rad; got {limits!r}"
+            )
+        lo, hi = check_range(f"motor {self.name!r} position_limits", *limits)
         object.__setattr__(self, "position_limits", (lo, hi))
         for limit in (lo, hi):
             ticks = rad_to_ticks(self.direction * (limit - self.offset), spec)

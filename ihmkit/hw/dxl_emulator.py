@@ -278,7 +278,12 @@ class DxlEmulator:
             self._corrupt = int(n)
 
     def truncate_replies(self, n: int = 1) -> None:
-        """Cut the data of the next ``n`` replies short, with a valid checksum."""
+        """Cut the data of the next ``n`` replies that carry data short (half of it),
+        with a valid checksum.
+
+        Status packets without data (write acks, errors) are sent whole and do not
+        count toward ``n``.
+        """
         with self._lock:
             self._truncate = int(n)
 
@@ -339,13 +344,13 @@ class DxlEmulator:
                 except OSError:
                     return
 
-    def _emit(self, packet: bytearray, replies: bytearray, data_start: int) -> None:
+    def _emit(self, packet: bytearray, replies: bytearray, has_data: bool) -> None:
         if self._drop > 0:
             self._drop -= 1
             return
-        if self._truncate > 0 and len(packet) > data_start + 1:
+        if self._truncate > 0 and has_data:
             self._truncate -= 1
-            packet = self._shorten(packet, data_start)
+            packet = self._shorten(packet)
         if self._misaddress > 0:
             self._misaddress -= 1
             packet = self._readdress(packet)
@@ -354,7 +359,7 @@ class DxlEmulator:
             packet[-1] ^= 0x5A
         replies += packet
 
-    def _shorten(self, packet: bytearray, data_start: int) -> bytearray:
+    def _shorten(self, packet: bytearray) -> bytearray:
         if self.protocol == 2.0:
             body = _unstuff(bytes(packet[7:-2]))
             params = body[2:]
@@ -396,7 +401,7 @@ class DxlEmulator:
         self, replies: bytearray, servo: EmulatedServo, code: int, params: bytes = b""
     ) -> None:
         packet = self._p2_packet(servo.id, servo.status_error(code), params)
-        self._emit(packet, replies, 9)
+        self._emit(packet, replies, bool(params))
 
     def _parse_p2(self, buf: bytearray, replies: bytearray) -> None:
         while True:
@@ -490,7 +495,8 @@ class DxlEmulator:
     def _reply_p1(
         self, replies: bytearray, servo: EmulatedServo, code: int, params: bytes = b""
     ) -> None:
-        self._emit(self._p1_packet(servo.id, servo.status_error(code), params), replies, 5)
+        packet = self._p1_packet(servo.id, servo.status_error(code), params)
+        self._emit(packet, replies, bool(params))
 
     def _parse_p1(self, buf: bytearray, replies: bytearray) -> None:
         while True:

@@ -31,10 +31,12 @@ re-exported here.
 
 from __future__ import annotations
 
-import os
+import contextlib
+import enum
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Set as AbstractSet
 from typing import Any
 
 from ihmkit._validation import check_scalar
@@ -51,6 +53,7 @@ from ihmkit.hw._dxl_port import (
     _COMM_SUCCESS,
     SDK_LATENCY_MS,
     LatencyTimerWarning,
+    _check_baudrate,
     _check_protocol,
     _comm_failure,
     adapter_serial_number,
@@ -92,6 +95,11 @@ __all__ = [
 _WATCHDOG_UNIT_S = 0.020
 _WATCHDOG_MODES = (OperatingMode.VELOCITY, OperatingMode.CURRENT, OperatingMode.PWM)
 _P1_MODES = (OperatingMode.POSITION, OperatingMode.CURRENT_BASED_POSITION, OperatingMode.VELOCITY)
+_POSITION_MODES = (
+    OperatingMode.POSITION,
+    OperatingMode.EXTENDED_POSITION,
+    OperatingMode.CURRENT_BASED_POSITION,
+)
 
 
 # --- the bus ---------------------------------------------------------------------------
@@ -286,8 +294,10 @@ class DynamixelBus(_Transactions):
                 if self.protocol == 2.0
                 else OperatingMode.POSITION
             )
-        self.default_mode = OperatingMode(default_mode)
-        self.end_policy = EndPolicy.TORQUE_OFF if end_policy is None else EndPolicy(end_policy)
+        self.default_mode = _check_mode("default_mode", default_mode)
+        self.end_policy = (
+            EndPolicy.TORQUE_OFF if end_policy is None else _check_enum(end_policy, EndPolicy)
+        )
         self.park_positions = None if park_positions is None else dict(park_positions)
         if self.end_policy is EndPolicy.PARK_THEN_RELEASE:
             missing = [n for n in self._motors if n not in (self.park_positions or {})]
@@ -336,6 +346,7 @@ class DynamixelBus(_Transactions):
         CommunicationError, ConfigurationError
             Connecting failed (the port is closed again).
         """
+        baudrate = _check_baudrate(baudrate)
         handler = open_port_handler(port, baudrate, latency_ms=latency_ms, exclusive=exclusive)
         kwargs.setdefault("adapter_serial", adapter_serial_number(port))
         return cls(handler, motors, protocol=protocol, **kwargs)
@@ -413,13 +424,16 @@ class DynamixelBus(_Transactions):
     @property
     def error_counts(self) -> dict[str, int]:
         """Failed tries per motor since the bus was built."""
-        return dict(self._errors)
+        with self._lock:
+            return dict(self._errors)
 
     def mode(self, name: str) -> OperatingMode:
         """The operating mode this bus last set on motor ``name``."""
         m = self._motor(name)
         if m.name not in self._modes:
-            raise ConfigurationError(f"motor {name!r} has no mode set yet (not connected)")
+            raise ConfigurationError(
+                f"motor {name!r} has no mode set (not connected, or its last mode change failed)"
+            )
         return self._modes[m.name]
 
     # --- hardware errors --------------------------------------------------------------
@@ -482,18 +496,19 @@ class DynamixelBus(_Transactions):
 
     # --- ServoBus ---------------------------------------------------------------------
     def _motor(self, name: str) -> MotorConfig:
-        try:
+        if isinstance(name, str) and name in self._motors:
             return self._motors[name]
-        except KeyError as err:
-            raise ConfigurationError(
-                f"unknown motor {name!r} (motors: {', '.join(self._motors)})"
-            ) from err
+        raise ConfigurationError(f"unknown motor {name!r} (motors: {', '.join(self._motors)})")
 
     def _select(self, names: Sequence[str] | None) -> list[MotorConfig]:
+        """The motors named in ``names`` (all when None); a bare string is refused."""
         if names is None:
             return list(self._motors.values())
-        if isinstance(names, str):
-            names = [names]
+        if isinstance(names, str | bytes) or not isinstance(names, Sequence | AbstractSet):
+            raise ConfigurationError(
+                f"names must be a sequence of motor names such as [{next(iter(self._motors))!r}]"
+                f" (or None for all), got {names!r}"
+            )
         return [self._motor(n) for n in names]
 
     def read_positions(self, names: Sequence[str] | None = None) -> dict[str, float]:
@@ -582,12 +597,18 @@ class DynamixelBus(_Transactions):
         self._write_many("goal_current", units)
 
     def write_goal_velocities(self, goals: Mapping[str, float]) -> None:
-        """Command joint velocities, rad/s (velocity mode; wheel mode on Protocol 1.0).
+        """Command joint velocities, rad/s, of motors in ``VELOCITY`` mode (wheel mode on
+        Protocol 1.0).
+
+        Other modes are refused: in Protocol 1.0 joint mode the same Moving Speed
+        register is the speed limit of position moves, where 0 means *maximum* speed.
 
         Raises
         ------
         SafetyLimitError
             A goal exceeds its motor's velocity limit (nothing is sent).
+        ConfigurationError
+            A motor is not in ``VELOCITY`` mode (nothing is sent).
         """
         checked = self._goals(goals, "velocity")
         units = {}
@@ -598,6 +619,15 @@ class DynamixelBus(_Transactions):
                     f"its limit {m.max_velocity:.4f} rad/s; nothing sent"
                 )
             units[m] = rad_s_to_velocity(m.direction * vel, m.spec)
+        for m in checked:
+            mode = self._modes.get(m.name)
+            if mode is not OperatingMode.VELOCITY:
+                state = "has no mode set" if mode is None else f"is in {mode.value} mode"
+                raise ConfigurationError(
+                    f"goal velocities need VELOCITY mode, but motor {m.name!r} (id {m.id}) "
+                    f"{state}; call set_operating_mode({m.name!r}, OperatingMode.VELOCITY) "
+                    "first; nothing sent"
+                )
         if self.protocol == 2.0:
             self._write_many("goal_velocity", units)
         else:
@@ -613,26 +643,34 @@ class DynamixelBus(_Transactions):
         host stops the motor) and disarmed in the position modes. On Protocol 1.0 the
         position modes are joint mode with CW/CCW limits from ``position_limits`` and
         velocity is wheel mode.
+
+        Changing into a position mode writes goal position = present position before
+        the torque comes back on, so the servo holds where it is instead of moving to
+        an old goal; if that write fails the torque stays off.
         """
         m = self._motor(name)
-        mode = OperatingMode(mode)
+        mode = _check_mode("mode", mode)
         if not force and self._modes.get(m.name) is mode:
             return
-        if self.protocol == 2.0:
-            self._set_mode_x(m, mode)
-        else:
-            self._set_mode_p1(m, mode)
+        try:
+            if self.protocol == 2.0:
+                self._set_mode_x(m, mode)
+            else:
+                self._set_mode_p1(m, mode)
+        except BaseException:
+            self._modes.pop(m.name, None)  # half changed: its mode is unknown now
+            raise
         self._modes[m.name] = mode
 
     def _set_mode_x(self, m: MotorConfig, mode: OperatingMode) -> None:
         code = X_OPERATING_MODES[mode]
-        watchdog = self._watchdog_units if mode in _WATCHDOG_MODES else 0
-        current = self._read(m, "operating_mode", allow_alert=True)
-        if current != code:
-            self.write_eeprom(m.name, "operating_mode", code)
-        self._write(m, "bus_watchdog", 0)  # also clears a tripped watchdog
-        if watchdog:
-            self._write(m, "bus_watchdog", watchdog)
+        # Disarmed first: this also clears a tripped watchdog, which refuses goal writes.
+        self._write(m, "bus_watchdog", 0)
+        if self._read(m, "operating_mode", allow_alert=True) != code:
+            with self._torque_released(m, settle_goal=mode in _POSITION_MODES):
+                self._write_confirmed(m, "operating_mode", code)
+        if mode in _WATCHDOG_MODES:
+            self._write(m, "bus_watchdog", self._watchdog_units)
 
     def _set_mode_p1(self, m: MotorConfig, mode: OperatingMode) -> None:
         if mode not in _P1_MODES:
@@ -644,10 +682,16 @@ class DynamixelBus(_Transactions):
         else:
             a, b = (m.joint_to_ticks(v) for v in m.position_limits)
             cw, ccw = min(a, b), max(a, b)
-        if self._read(m, "cw_angle_limit", allow_alert=True) != cw:
-            self.write_eeprom(m.name, "cw_angle_limit", cw)
-        if self._read(m, "ccw_angle_limit", allow_alert=True) != ccw:
-            self.write_eeprom(m.name, "ccw_angle_limit", ccw)
+        changes = {
+            field: value
+            for field, value in (("cw_angle_limit", cw), ("ccw_angle_limit", ccw))
+            if self._read(m, field, allow_alert=True) != value
+        }
+        if changes:
+            joint = mode is not OperatingMode.VELOCITY
+            with self._torque_released(m, settle_goal=joint, goal_within=(cw, ccw)):
+                for field, value in changes.items():
+                    self._write_confirmed(m, field, value)
 
     def watchdog_tripped(self, names: Sequence[str] | None = None) -> dict[str, bool]:
         """Whether each X-series motor's Bus Watchdog has tripped (host was silent too
@@ -676,7 +720,14 @@ class DynamixelBus(_Transactions):
 
         Torque off is a safety write (``safety_retries`` tries, hardware alerts
         ignored). Torque on refuses a motor with a hardware error.
+
+        Raises
+        ------
+        ConfigurationError
+            ``enabled`` is not a bool (nothing is sent).
         """
+        if not isinstance(enabled, bool):
+            raise ConfigurationError(f"enabled must be True or False, got {enabled!r}")
         errors: list[Exception] = []
         for m in self._select(names):
             try:
@@ -697,10 +748,14 @@ class DynamixelBus(_Transactions):
         """Write an EEPROM field with torque off, confirm it by reading back, then
         restore the torque.
 
+        The value is range-checked before anything is sent. The torque is restored
+        (when it was on) also when the write or its read-back fails; only an interrupt
+        (``KeyboardInterrupt``) leaves it off.
+
         Raises
         ------
         ConfigurationError
-            ``field`` is not in EEPROM.
+            ``field`` is not in EEPROM, or ``value`` is not an int in its range.
         ServoHardwareError
             The value read back differs from the one written.
         """
@@ -708,9 +763,12 @@ class DynamixelBus(_Transactions):
         fld = m.spec.field(field)
         if fld.address >= m.spec.eeprom_end:
             raise ConfigurationError(f"{field} is not an EEPROM field of the {m.model}")
-        torque = bool(self._read(m, "torque_enable", allow_alert=True))
-        if torque:
-            self._write(m, "torque_enable", 0, tries=self.safety_retries)
+        value = self._checked_value(m, field, value)
+        with self._torque_released(m):
+            self._write_confirmed(m, field, value)
+
+    def _write_confirmed(self, m: MotorConfig, field: str, value: int) -> None:
+        """Write one field, then read it back; raise ServoHardwareError on a mismatch."""
         self._write(m, field, value)
         back = self._read(m, field, allow_alert=True)
         if back != value:
@@ -719,8 +777,52 @@ class DynamixelBus(_Transactions):
                 f"wrote {value}, read back {back}",
                 ids=(m.id,),
             )
+
+    @contextlib.contextmanager
+    def _torque_released(
+        self,
+        m: MotorConfig,
+        *,
+        settle_goal: bool = False,
+        goal_within: tuple[int, int] | None = None,
+    ) -> Iterator[None]:
+        """Torque off for the ``with`` block, then back to what it was.
+
+        The torque is restored after the block also when it raised an
+        :class:`Exception` (an interrupt leaves it off). With ``settle_goal``, goal
+        position = present position (clipped to ``goal_within`` ticks) is written
+        first; if that fails the torque stays off. The torque cache follows every step.
+        """
+        torque = bool(self._read(m, "torque_enable", allow_alert=True))
+        self._torque[m.name] = torque
         if torque:
-            self._write(m, "torque_enable", 1)
+            self._write(m, "torque_enable", 0, tries=self.safety_retries)
+            self._torque[m.name] = False
+        try:
+            yield
+        except Exception as err:
+            try:
+                self._restore_torque(m, torque, settle_goal, goal_within)
+            except Exception as again:  # noqa: BLE001 - the first error is the one to raise
+                err.add_note(f"motor {m.name!r}: torque left off ({again})")
+            raise
+        self._restore_torque(m, torque, settle_goal, goal_within)
+
+    def _restore_torque(
+        self,
+        m: MotorConfig,
+        torque: bool,
+        settle_goal: bool,
+        goal_within: tuple[int, int] | None,
+    ) -> None:
+        if settle_goal:
+            goal = self._read(m, "present_position", allow_alert=True)
+            if goal_within is not None:
+                goal = min(max(goal, goal_within[0]), goal_within[1])
+            self._write(m, "goal_position", goal)
+        if torque:
+            self._write(m, "torque_enable", 1, allow_alert=False)
+            self._torque[m.name] = True
 
     def read_register(self, name: str, field: str) -> int:
         """Raw (sign-decoded) value of any control-table field, for diagnostics."""
@@ -736,14 +838,27 @@ class DynamixelBus(_Transactions):
     ) -> None:
         """Reopen the port and connect again, all or nothing; restore the modes set before.
 
-        ``port`` defaults to the old path or, when that is gone and the adapter's serial
-        number is known, to wherever that adapter reappeared (a replugged adapter may come
-        back as another ``ttyUSB`` index).
+        Without ``port``, the adapter is looked up by its serial number when that is
+        known (a replugged adapter may come back as another ``ttyUSB`` index, and
+        another adapter may have taken the old one); the old path is used only when no
+        serial number is known.
+
+        Raises
+        ------
+        DisconnectedError
+            No adapter with the known serial number is plugged in.
         """
-        path = self.port_name if port is None else port
-        if port is None and self.adapter_serial and not os.path.exists(path):
+        if port is not None:
+            path = port
+        elif self.adapter_serial:
             path = find_port_by_serial(self.adapter_serial)
-        baud = int(getattr(self._port, "baudrate", 57600)) if baudrate is None else baudrate
+        else:
+            path = self.port_name
+        baud = (
+            int(getattr(self._port, "baudrate", 57600))
+            if baudrate is None
+            else _check_baudrate(baudrate)
+        )
         latency = getattr(self._port, "latency_ms", None) if latency_ms is None else latency_ms
         with self._lock:
             try:
@@ -815,6 +930,22 @@ class DynamixelBus(_Transactions):
         state = "closed" if self._closed else "open"
         motors = ", ".join(f"{m.name}={m.id}" for m in self._motors.values())
         return f"DynamixelBus({self.port_name!r}, protocol={self.protocol}, [{motors}], {state})"
+
+
+def _check_mode(name: str, mode: Any) -> OperatingMode:
+    """``mode`` as an :class:`OperatingMode` (a member or its value), else ConfigurationError."""
+    return _check_enum(mode, OperatingMode, name)
+
+
+def _check_enum(value: Any, kind: type[enum.Enum], name: str = "end_policy") -> Any:
+    """``value`` as a member of enum ``kind`` (a member or its value), else ConfigurationError."""
+    if isinstance(value, kind):
+        return value
+    try:
+        return kind(value)
+    except (ValueError, TypeError) as err:
+        known = ", ".join(f"{kind.__name__}.{v.name}" for v in kind)
+        raise ConfigurationError(f"{name} must be one of {known}, got {value!r}") from err
 
 
 def _check_tries(name: str, value: int) -> int:

@@ -76,13 +76,25 @@ def test_protocol1_addresses_match_reference():
         ("MX-28", 29, 1.0),
         ("RX-28", 28, 1.0),
         ("RX-64", 64, 1.0),
-        ("RX-10", 12, 1.0),
+        ("RX-10", 10, 1.0),
     ],
 )
 def test_model_numbers(name, number, protocol):
     assert model_spec(name).model_number == number
     assert ct.model_by_number(number, protocol).name == name
     assert model_spec(number, protocol).name == name
+
+
+def test_ax12_model_number_is_not_an_rx10():
+    # 12 is the AX-12's Model Number (unsupported), not the RX-10's
+    with pytest.raises(ConfigurationError, match="model number 12"):
+        ct.model_by_number(12, 1.0)
+
+
+def test_field_value_range():
+    assert ct.X_SERIES_TABLE["return_delay_time"].value_range == (0, 255)
+    assert ct.X_SERIES_TABLE["goal_current"].value_range == (-32768, 32767)
+    assert ct.PROTOCOL1_TABLE["moving_speed"].value_range == (0, 65535)
 
 
 def test_unknown_model_raises():
@@ -194,6 +206,11 @@ def test_motor_config_joint_mapping():
         dict(current_limit=10.0),
         dict(velocity_limit=-1.0),
         dict(name=""),
+        dict(position_limits=(1.0,)),
+        dict(position_limits=(-1.0, 0.0, 1.0)),
+        dict(position_limits=1.0),
+        dict(position_limits="ab"),
+        dict(model=1020),
     ],
 )
 def test_motor_config_rejects(kwargs):
@@ -201,6 +218,18 @@ def test_motor_config_rejects(kwargs):
     base.update(kwargs)
     with pytest.raises(ConfigurationError):
         MotorConfig(**base)
+
+
+@pytest.mark.parametrize("model", [1020, 28, None, "AX-12"])
+def test_motor_config_model_must_be_a_known_name(model):
+    with pytest.raises(ConfigurationError, match="XM430-W350") as info:
+        MotorConfig("a", 1, model)
+    assert repr(model) in str(info.value)
+
+
+def test_motor_config_position_limits_must_be_a_pair():
+    with pytest.raises(ConfigurationError, match=r"position_limits must be a pair.*\(1\.0,\)"):
+        MotorConfig("m", 1, "XM430-W350", position_limits=(1.0,))
 
 
 def test_motor_config_is_frozen():

@@ -269,3 +269,21 @@ def test_why_ihmkit_checks_lengths_itself(port_factory):
         assert read.txRxPacket() == 0
         assert read.isAvailable(20, 132, 4)
         assert read.getData(20, 132, 4) != 2048  # garbage, not the true 2048
+
+
+@pytest.mark.parametrize("protocol", [2.0, 1.0])
+def test_truncate_counts_only_replies_that_carry_data(port_factory, protocol):
+    servos = X2 if protocol == 2.0 else P1
+    dxl_id = min(servos)
+    address = 65 if protocol == 2.0 else 25  # LED
+    with DxlEmulator(servos, protocol=protocol) as emu:
+        port = port_factory(emu)
+        ph = sdk.PacketHandler(protocol)
+        emu.truncate_replies(1)
+        assert ph.write1ByteTxRx(port, dxl_id, address, 1) == (0, 0)  # the ack is sent whole
+        ph.readTx(port, dxl_id, 0, 2)  # model number: 2 data bytes
+        rx, result = ph.rxPacket(port, False) if protocol == 2.0 else ph.rxPacket(port)
+        assert result == 0
+        nparams = (rx[5] | rx[6] << 8) - 4 if protocol == 2.0 else rx[3] - 2
+        assert nparams == 1  # this reply was the one cut short
+        assert ph.read2ByteTxRx(port, dxl_id, 0)[1:] == (0, 0)  # and only this one

@@ -653,3 +653,243 @@ def test_adapter_found_by_serial_number(monkeypatch):
     assert dxl.adapter_serial_number("/dev/ttyACM0") is None
     with pytest.raises(DisconnectedError, match="FT000"):
         dxl.find_port_by_serial("FT000")
+
+
+# --- review fixes: EEPROM range, velocity modes, reconnect, typed errors -------------
+
+
+def test_eeprom_value_out_of_range_refused_before_anything_is_sent(x_rig):
+    emu, bus = x_rig
+    bus.set_torque(True)
+    before = emu.packets_received
+    with pytest.raises(ConfigurationError, match=r"return_delay_time=256.*0\.\.255"):
+        bus.write_eeprom("left", "return_delay_time", 256)
+    with pytest.raises(ConfigurationError, match=r"return_delay_time=-1"):
+        bus.write_eeprom("left", "return_delay_time", -1)
+    with pytest.raises(ConfigurationError, match=r"return_delay_time=1\.5"):
+        bus.write_eeprom("left", "return_delay_time", 1.5)
+    assert emu.packets_received == before
+    assert emu.register(20, "torque_enable") == 1
+    assert bus._torque["left"] is True
+
+
+@pytest.mark.parametrize("failure", ["read_back", "write"])
+def test_eeprom_failure_restores_torque_and_cache(x_rig, monkeypatch, failure):
+    emu, bus = x_rig
+    bus.set_torque(True)
+    real_read, real_write = bus._read, bus._write
+
+    def bad_read(m, field, **kw):
+        value = real_read(m, field, **kw)
+        return value + 1 if field == "return_delay_time" else value
+
+    def bad_write(m, field, value, **kw):
+        if field == "return_delay_time":
+            raise CommTimeoutError("no status packet", ids=(m.id,), tries=3)
+        return real_write(m, field, value, **kw)
+
+    if failure == "read_back":
+        monkeypatch.setattr(bus, "_read", bad_read)
+        expected = ServoHardwareError
+    else:
+        monkeypatch.setattr(bus, "_write", bad_write)
+        expected = CommTimeoutError
+    with pytest.raises(expected):
+        bus.write_eeprom("left", "return_delay_time", 10)
+    assert emu.register(20, "torque_enable") == 1
+    assert bus._torque["left"] is True
+
+
+def test_goal_velocities_refused_outside_velocity_mode(rig):
+    emu, bus = rig
+    bus.set_torque(True)
+    field = "goal_velocity" if bus.protocol == 2.0 else "moving_speed"
+    emu.set_register(bus.motors["left"].id, field, 77)
+    before = emu.packets_received
+    with pytest.raises(ConfigurationError, match="VELOCITY mode") as info:
+        bus.write_goal_velocities({"left": 0.0})
+    assert "'left'" in str(info.value)
+    assert emu.packets_received == before
+    assert emu.register(bus.motors["left"].id, field) == 77  # no Moving Speed 0 (= maximum)
+    bus.set_operating_mode("left", OperatingMode.VELOCITY)
+    bus.write_goal_velocities({"left": 0.0})
+    bus.read_positions()
+    assert emu.register(bus.motors["left"].id, field) == 0  # in wheel mode 0 is stop
+
+
+def test_reconnect_finds_the_adapter_by_serial_not_the_old_path(tmp_path, monkeypatch, clock):
+    from types import SimpleNamespace
+
+    from serial.tools import list_ports
+
+    link = tmp_path / "ttyUSB0"  # the path the bus was opened on, as /dev/ttyUSB0
+    with DxlEmulator(SETUPS[2.0][0], clock=clock) as hand, DxlEmulator({30: "XM430-W350"}) as other:
+        link.symlink_to(hand.port)
+        bus = DynamixelBus.open(
+            str(link), BAUD, X_MOTORS, latency_ms=LATENCY_MS, adapter_serial="FT-HAND"
+        )
+        try:
+            hand.disconnect()
+            new_path = hand.reconnect()
+            link.unlink()
+            link.symlink_to(other.port)  # another adapter took the old path
+            ports = [
+                SimpleNamespace(device=other.port, serial_number="FT-OTHER"),
+                SimpleNamespace(device=new_path, serial_number="FT-HAND"),
+            ]
+            monkeypatch.setattr(list_ports, "comports", lambda: ports)
+            bus.reconnect()
+            assert bus.port_name == new_path
+            assert bus.read_positions() == pytest.approx({"left": 0.0, "right": 0.1})
+            monkeypatch.setattr(list_ports, "comports", lambda: ports[:1])
+            with pytest.raises(DisconnectedError, match="FT-HAND"):
+                bus.reconnect()  # unplugged: never falls back to a path of another adapter
+        finally:
+            bus.close()
+
+
+def test_reconnect_without_serial_uses_the_old_path(tmp_path, clock):
+    link = tmp_path / "ttyUSB0"
+    with DxlEmulator(SETUPS[2.0][0], clock=clock) as hand:
+        link.symlink_to(hand.port)
+        with DynamixelBus.open(str(link), BAUD, X_MOTORS, latency_ms=LATENCY_MS) as bus:
+            assert bus.adapter_serial is None  # a pty has no USB serial number
+            hand.disconnect()
+            link.unlink()
+            link.symlink_to(hand.reconnect())
+            bus.reconnect()
+            assert bus.port_name == str(link)
+            assert set(bus.read_positions()) == {"left", "right"}
+
+
+@pytest.mark.parametrize(
+    ("call", "shown"),
+    [
+        (lambda bus: bus.set_operating_mode("left", "bogus"), "'bogus'"),
+        (lambda bus: bus.set_operating_mode("left", 3), "3"),
+        (lambda bus: bus.read_positions(123), "123"),
+        (lambda bus: bus.read_positions("left"), "'left'"),
+        (lambda bus: bus.read_velocities([["left"]]), "['left']"),
+        (lambda bus: bus.set_torque("no"), "'no'"),
+        (lambda bus: bus.set_torque(1), "1"),
+        (lambda bus: bus.write_eeprom("left", "return_delay_time", "0"), "'0'"),
+    ],
+    ids=[
+        "mode-str",
+        "mode-int",
+        "names-int",
+        "names-str",
+        "names-nested",
+        "torque-str",
+        "torque-int",
+        "eeprom-str",
+    ],
+)
+def test_bad_arguments_raise_typed_errors_naming_the_value(x_rig, call, shown):
+    emu, bus = x_rig
+    before = emu.packets_received
+    with pytest.raises(ConfigurationError) as info:
+        call(bus)
+    assert shown in str(info.value)
+    assert emu.packets_received == before
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "shown"),
+    [
+        (dict(default_mode="bogus"), "'bogus'"),
+        (dict(end_policy="bogus"), "'bogus'"),
+    ],
+)
+def test_bad_bus_options_raise_configuration_error(kwargs, shown):
+    with pytest.raises(ConfigurationError, match=shown):
+        DynamixelBus(None, X_MOTORS, connect=False, **kwargs)
+
+
+@pytest.mark.parametrize("baudrate", ["fast", 57600.0, True, 0])
+def test_open_refuses_a_baudrate_that_is_not_an_int(baudrate):
+    with pytest.raises(ConfigurationError, match="baudrate") as info:
+        DynamixelBus.open("/dev/ihmkit-no-such-port", baudrate, X_MOTORS)
+    assert repr(baudrate) in str(info.value)
+
+
+def test_error_counter_incremented_under_the_bus_lock(x_rig):
+    emu, bus = x_rig
+
+    class LockChecked(dict):
+        def __setitem__(self, key, value):
+            assert bus._lock._is_owned(), "error counter changed outside the bus lock"
+            super().__setitem__(key, value)
+
+    bus._errors = LockChecked(bus._errors)
+    emu.drop_replies(1000)
+    with pytest.raises(CommTimeoutError):
+        bus.read_positions(["left"])
+    assert bus.error_counts["left"] == bus.retries
+
+
+@pytest.mark.parametrize("start", [OperatingMode.VELOCITY, OperatingMode.CURRENT])
+def test_mode_change_into_position_mode_sets_goal_before_torque_on(
+    x_rig, clock, monkeypatch, start
+):
+    emu, bus = x_rig
+    bus.set_operating_mode("left", start)
+    bus.set_torque(True, ["left"])
+    emu.set_register(20, "goal_position", 3000)  # an old goal, far from here
+    emu.set_register(20, "present_position", 2100)
+    writes = []
+    real = bus._write
+
+    def spy(m, field, value, **kw):
+        writes.append((m.name, field, value))
+        return real(m, field, value, **kw)
+
+    monkeypatch.setattr(bus, "_write", spy)
+    bus.set_operating_mode("left", OperatingMode.CURRENT_BASED_POSITION)
+    left = [(f, v) for n, f, v in writes if n == "left"]
+    torque_on = left.index(("torque_enable", 1))
+    assert ("goal_position", 2100) in left[:torque_on]
+    assert left.index(("operating_mode", 5)) < left.index(("goal_position", 2100))
+    assert emu.register(20, "goal_position") == 2100
+    assert emu.register(20, "torque_enable") == 1
+    assert bus._torque["left"] is True
+
+
+def test_protocol1_wheel_to_joint_mode_sets_goal_within_limits(p1_rig, clock):
+    emu, bus = p1_rig
+    bus.set_operating_mode("left", OperatingMode.VELOCITY)
+    bus.set_torque(True, ["left"])
+    emu.set_register(1, "goal_position", 100)
+    emu.set_register(1, "present_position", 600)
+    bus.set_operating_mode("left", OperatingMode.POSITION)
+    assert emu.register(1, "goal_position") == 600
+    assert emu.register(1, "torque_enable") == 1
+
+
+def test_sdk_rx_fail_is_a_receive_failure():
+    rx = _dxl_port._comm_failure(_dxl_port._COMM_RX_FAIL, (1,))
+    tx = _dxl_port._comm_failure(_dxl_port._COMM_TX_FAIL, (1,))
+    assert "receive" in rx.detail and "transmit" not in rx.detail
+    assert "transmit" in tx.detail
+
+
+def test_failed_mode_change_forgets_the_mode_and_refuses_velocities(p1_rig, monkeypatch):
+    emu, bus = p1_rig
+    bus.set_operating_mode("left", OperatingMode.VELOCITY)
+    bus.set_torque(True, ["left"])
+    real = bus._write
+
+    def failing(m, field, value, **kw):
+        if field == "ccw_angle_limit":
+            raise CommTimeoutError("no status packet", ids=(m.id,), tries=3)
+        return real(m, field, value, **kw)
+
+    monkeypatch.setattr(bus, "_write", failing)
+    with pytest.raises(CommTimeoutError):
+        bus.set_operating_mode("left", OperatingMode.POSITION)
+    with pytest.raises(ConfigurationError, match="last mode change failed"):
+        bus.mode("left")
+    before = emu.packets_received
+    with pytest.raises(ConfigurationError, match="has no mode set"):
+        bus.write_goal_velocities({"left": 0.0})  # half in joint mode: 0 would be top speed
+    assert emu.packets_received == before
