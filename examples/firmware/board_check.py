@@ -31,7 +31,11 @@ def main(argv: list[str] | None = None) -> int:
     where.add_argument("--usb-serial", help="the USB adapter's serial number")
     where.add_argument("--emulate", action="store_true", help="use the pty emulator")
     parser.add_argument("--baud", type=int, default=57600)
-    parser.add_argument("--dtr", action="store_true", help="assert DTR (Leonardo, Micro)")
+    parser.add_argument(
+        "--dtr",
+        action="store_true",
+        help="force DTR asserted (the default on Linux/macOS; needed on Windows for a Leonardo)",
+    )
     parser.add_argument("--gripper", action="store_true", help="also exercise the gripper")
     parser.add_argument(
         "--switch-time", type=float, default=0.5, help="emulated surface travel time, s"
@@ -44,9 +48,9 @@ def main(argv: list[str] | None = None) -> int:
             emu = stack.enter_context(emulator)
             board = SerialBoard.open(emu.port, args.baud, port_lister=list)
         elif args.usb_serial:
-            board = SerialBoard.open_usb(args.usb_serial, args.baud, dtr=args.dtr)
+            board = SerialBoard.open_usb(args.usb_serial, args.baud, dtr=True if args.dtr else None)
         else:
-            board = SerialBoard.open(args.port, args.baud, dtr=args.dtr)
+            board = SerialBoard.open(args.port, args.baud, dtr=True if args.dtr else None)
         stack.enter_context(board)
         ident = board.identity
         print(f"board: {ident.name} {ident.version} serial {ident.serial}")
