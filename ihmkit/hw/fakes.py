@@ -388,6 +388,11 @@ class FakeServoBus(_Clocked):
         checked = self._checked_goals(
             goals, "goal velocity", lambda c: (-c.max_velocity, c.max_velocity)
         )
+        wrong = [n for n in checked if self._servos[n].mode is not OperatingMode.VELOCITY]
+        if wrong:  # as DynamixelBus: a goal velocity outside velocity mode is refused
+            raise ConfigurationError(
+                f"goal velocities need velocity mode; not in it: {', '.join(wrong)}"
+            )
         self._begin("write_goal_velocities", "write", tuple(checked))
         for n, v in checked.items():
             self._servos[n].goal_velocity = v

@@ -420,3 +420,10 @@ def test_gripper_with_lazy_clock():
     assert grip.read_separation() == pytest.approx((0.025, 0.01))
     clock.sleep(2.0)
     assert grip.read_separation()[0] == pytest.approx(0.03)
+
+
+def test_goal_velocity_needs_velocity_mode_as_on_the_real_bus(two_servo_bus):
+    with pytest.raises(ConfigurationError, match="need velocity mode; not in it: left"):
+        two_servo_bus.write_goal_velocities({"left": 0.0})
+    two_servo_bus.set_operating_mode("left", OperatingMode.VELOCITY)
+    two_servo_bus.write_goal_velocities({"left": 0.0})
