@@ -9,8 +9,8 @@ where ``a`` is the action that reached ``s'`` and ``P_a`` the action that reache
 parent. The search knows nothing of hands: a problem supplies successors (child,
 action label, step cost), a goal test and a heuristic.
 
-Heap entries are ``(f, h, counter, node)``: ties prefer the smaller ``h``, then the
-earlier insertion, and nodes are never compared. A node is expanded at most once
+Heap entries are ``(f, h, counter, node, g, action)``: ties prefer the smaller
+``h``, then the earlier insertion, and nodes are never compared. A node is expanded at most once
 (no re-opening); stale heap entries are skipped on pop. With an admissible,
 consistent ``h``, ``epsilon = 1`` and ``beta = 1`` give an optimal plan, and
 ``beta = 1`` with any ``epsilon >= 1`` a plan within ``epsilon`` of optimal. A
@@ -41,6 +41,7 @@ __all__ = [
     "SearchResult",
     "search",
     "best_first_search",
+    "check_limits",
     "check_node_index",
     "check_weights",
 ]
@@ -103,7 +104,8 @@ def check_node_index(name: str, value, n_nodes: int) -> int:
     return node
 
 
-def _limits(max_expansions, time_budget):
+def check_limits(max_expansions, time_budget):
+    """Validate the search limits: ``(cap, budget)`` with no-limit as maxsize and inf."""
     if max_expansions is not None:
         try:
             if isinstance(max_expansions, bool):
@@ -173,7 +175,7 @@ def best_first_search(
         reachable node was expanded, or a limit was hit.
     """
     eps, b = check_weights(epsilon, beta)
-    cap, budget = _limits(max_expansions, time_budget)
+    cap, budget = check_limits(max_expansions, time_budget)
     t0 = clock()
     deadline = t0 + budget
     eps_same = eps * b

@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from ihmkit.errors import ConfigurationError
-from ihmkit.search._core import SearchResult, _limits, check_node_index, check_weights
+from ihmkit.search._core import SearchResult, check_limits, check_node_index, check_weights
 
 __all__ = ["LatticeSearch"]
 
@@ -58,7 +58,7 @@ class LatticeSearch:
         and result as for :func:`ihmkit.search.best_first_search`.
         """
         eps, b = check_weights(epsilon, beta)
-        cap, budget = _limits(max_expansions, time_budget)
+        cap, budget = check_limits(max_expansions, time_budget)
         lat = self.lattice
         n = lat.n_nodes
         start = check_node_index("start", start, n)
