@@ -246,20 +246,8 @@ class VFGrasp:
         """
         flat_on = as_finger(flat_on)
         self.require_feasible(state, flat_on)
-        th_l, th_r = self.finger_angles(state, flat_on)
-        k, f = state.face, self.faces
-        fw = self.hand.pad_thickness
-        if flat_on is Finger.LEFT:
-            s, a = state.d_left + f.b_left[k], fw + f.a_left[k]
-            x = s * math.cos(th_l) + a * math.sin(th_l)
-            y = s * math.sin(th_l) - a * math.cos(th_l)
-            theta = th_l + f.alpha[k]
-        else:
-            s, a = state.d_right + f.b_right[k], fw + f.a_right[k]
-            x = self.hand.palm_width + s * math.cos(th_r) - a * math.sin(th_r)
-            y = s * math.sin(th_r) + a * math.cos(th_r)
-            theta = th_r - f.right_angle[k]
-        return Pose2D(x, y, wrap_angle(theta))
+        x, y, theta = self.pose_array(state.d_left, state.d_right, state.face, flat_on)
+        return Pose2D(float(x), float(y), float(theta))
 
     def pose_array(self, d_left, d_right, face, flat_on: Finger | str = Finger.LEFT) -> np.ndarray:
         """Vectorised :meth:`pose`: ``[x, y, theta]`` of many states, shape (..., 3).
