@@ -16,17 +16,18 @@ A port that fails on read or write (unplugged adapter) raises
 :class:`~ihmkit.errors.DisconnectedError` at once, without retries, and every later
 call raises it too until :meth:`SerialBoard.reconnect` finds the adapter again by its
 USB serial number.
+
+The port-opening code (:func:`open_serial_port`, HUPCL and DTR handling, port listing)
+lives in :mod:`ihmkit.hw._board_port` and is re-exported here; the line transactions
+are mixed in from :mod:`ihmkit.hw._board_transport`.
 """
 
 from __future__ import annotations
 
-import errno
-import os
-import sys
 import threading
 import time
 from collections import Counter, deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from typing import Any
 
 from ihmkit._validation import check_range, check_scalar
@@ -37,15 +38,21 @@ from ihmkit.errors import (
     ConfigurationError,
     DisconnectedError,
     PacketError,
-    PortBusyError,
     SafetyLimitError,
 )
+from ihmkit.hw._board_port import (
+    _POLL,
+    DEFAULT_BAUDRATE,
+    WRITE_TIMEOUT,
+    PortLister,
+    _default_port_lister,
+    _find_device,
+    _serial_number_of,
+    open_serial_port,
+)
+from ihmkit.hw._board_transport import _BoardTransactions
 from ihmkit.hw.board_protocol import (
-    MAX_LINE,
-    UNSOLICITED_SEQ,
     BoardIdentity,
-    ErrorCode,
-    Frame,
     decode_frame,
     encode_command_separation,
     encode_identify,
@@ -54,7 +61,6 @@ from ihmkit.hw.board_protocol import (
     encode_read_separation,
     encode_set_friction,
     encode_stop,
-    next_seq,
     parse_friction_confirm,
     parse_friction_reading,
     parse_identity,
@@ -64,138 +70,7 @@ from ihmkit.state import Finger, Friction
 
 __all__ = ["SerialBoard", "open_serial_port", "DEFAULT_BAUDRATE", "WRITE_TIMEOUT"]
 
-DEFAULT_BAUDRATE = 57600
-_POLL = 0.005  # s: the port's read timeout, i.e. the granularity of our deadlines
 _RECENT = 16  # how many recent sequence numbers count as "late reply, skip it"
-
-PortLister = Callable[[], Iterable[Any]]
-"""Returns objects with ``.device`` and ``.serial_number`` (``serial.tools.list_ports``)."""
-
-
-def _default_port_lister() -> Iterable[Any]:
-    from serial.tools import list_ports
-
-    return list_ports.comports()
-
-
-_POSIX_TTY = sys.platform.startswith(("linux", "darwin", "freebsd"))
-"""True where the kernel asserts DTR/RTS on open and HUPCL can be cleared (termios)."""
-
-WRITE_TIMEOUT = 0.05
-"""s: longest a write may block (a board that stops reading); a line is ~11 ms of wire."""
-
-
-def _clear_hupcl(port: Any) -> None:
-    """Clear HUPCL so that closing the port does not drop DTR (and reset the board)."""
-    if not _POSIX_TTY:
-        return
-    import termios
-
-    try:
-        fd = port.fileno()
-        attrs = termios.tcgetattr(fd)
-        attrs[2] &= ~termios.HUPCL
-        termios.tcsetattr(fd, termios.TCSANOW, attrs)
-    except (termios.error, OSError, AttributeError):
-        # Not a tty (a test double, a socket URL): there is no HUPCL to clear.
-        pass
-
-
-def _open_error(path: str, err: Exception) -> CommunicationError:
-    """Map a failed ``open()`` to the error a user can act on."""
-    code = getattr(err, "errno", None)
-    if code is None and err.args and isinstance(err.args[0], int):
-        code = err.args[0]
-    text = str(err)
-    if code == errno.EACCES:
-        return CommunicationError(
-            f"no permission to open serial port {path} ({text}); add yourself to the "
-            "'dialout' group (sudo usermod -aG dialout $USER, then log in again)"
-        )
-    if code in (errno.ENOENT, errno.ENXIO, errno.ENODEV):
-        return DisconnectedError(f"serial port {path} does not exist: {text}")
-    if code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK) or "lock" in text.lower():
-        return PortBusyError(f"serial port {path} is busy or locked: {text}")
-    return CommunicationError(f"cannot open serial port {path}: {text}")
-
-
-def open_serial_port(
-    path: str,
-    baudrate: int = DEFAULT_BAUDRATE,
-    *,
-    exclusive: bool = True,
-    dtr: bool | None = None,
-    rts: bool | None = None,
-    write_timeout: float = WRITE_TIMEOUT,
-    serial_factory: Callable[[], Any] | None = None,
-) -> Any:
-    """Open ``path`` as a ``serial.Serial`` so that at most the first open resets the board.
-
-    An Uno-class board resets on an *assertion* of DTR (a falling edge of the DTR#
-    pin through the auto-reset capacitor); de-asserting it does nothing. What happens:
-
-    * POSIX (Linux, macOS, FreeBSD), by default: pyserial's ``open()`` calls
-      ``os.open()``, in which the Linux kernel asserts DTR and RTS (on every open);
-      then it takes the ``flock``, sets the line (``tcsetattr``, HUPCL untouched),
-      writes the DTR and RTS levels asked for (``TIOCMBIS``: asserted, so no change
-      on Linux, the assertion itself elsewhere) and flushes the input. This function
-      then clears HUPCL, so closing the port leaves DTR and RTS asserted, and the
-      next open's assertion is no edge at all: only the first
-      open after plugging the board in (DTR idle until then) resets it, and
-      :meth:`SerialBoard.handshake` waits for its ``READY``. Later opens, and closes,
-      do not reset it.
-    * Windows, by default: DTR and RTS are set low *before* ``open()``, which Windows
-      honours (the lines never rise), so no open resets the board.
-
-    ``dtr=False`` on POSIX de-asserts DTR right after the kernel asserted it, so DTR
-    is idle at close and *every* open resets an Uno-class board; use it only for a
-    board that must not see DTR asserted.
-
-    Parameters
-    ----------
-    path : str
-        Device path, e.g. ``/dev/ttyACM0`` or ``/dev/serial/by-id/...``.
-    baudrate : int
-        Line rate, baud.
-    exclusive : bool
-        Take an exclusive lock (POSIX ``flock``) so that no second process shares it.
-    dtr, rts : bool, optional
-        DTR and RTS levels to hold while the port is open. Default (None): asserted on
-        POSIX, as explained above; low on Windows. Native-USB boards (Leonardo, Micro)
-        do not reset on DTR but send nothing until the host asserts it: on Windows
-        pass ``dtr=True``. Adapters wired to reset on RTS behave like DTR ones.
-    write_timeout : float
-        Longest a write may block, s (a board that stops reading); a timed-out write
-        is a failed try of the transaction.
-    serial_factory : callable, optional
-        Builds the unopened port object (default ``serial.Serial``); for tests.
-
-    Raises
-    ------
-    PortBusyError
-        If another process holds the port.
-    DisconnectedError
-        If the device does not exist.
-    CommunicationError
-        On any other failure to open, e.g. no permission (join the ``dialout`` group).
-    """
-    import serial
-
-    factory = serial.Serial if serial_factory is None else serial_factory
-    port = factory()
-    port.port = path
-    port.baudrate = int(baudrate)
-    port.timeout = _POLL
-    port.write_timeout = check_scalar("write_timeout", write_timeout, positive=True)
-    port.exclusive = exclusive
-    port.dtr = _POSIX_TTY if dtr is None else bool(dtr)
-    port.rts = _POSIX_TTY if rts is None else bool(rts)
-    try:
-        port.open()
-    except (serial.SerialException, OSError) as err:
-        raise _open_error(path, err) from err
-    _clear_hupcl(port)
-    return port
 
 
 def _check_surface(finger: Any, friction: Any) -> tuple[Finger, Friction]:
@@ -207,19 +82,7 @@ def _check_surface(finger: Any, friction: Any) -> tuple[Finger, Friction]:
         ) from err
 
 
-def _retryable(code: int) -> bool:
-    """True for an ``ERR`` code that :attr:`ErrorCode.retryable` says a resend may cure."""
-    try:
-        return ErrorCode(code).retryable
-    except ValueError:  # a code this host does not know: not retried
-        return False
-
-
-class _BoardReset(PacketError):
-    """The board printed READY during a transaction (counted apart from wire faults)."""
-
-
-class SerialBoard:
+class SerialBoard(_BoardTransactions):
     """The friction-switch / parallel-gripper board, over a serial port.
 
     Parameters
@@ -353,7 +216,7 @@ class SerialBoard:
         port = opener(path)
         try:
             board = cls(port, port_lister=port_lister, port_opener=opener, **kwargs)
-            board.usb_serial = usb_serial or board._serial_number_of(path)
+            board.usb_serial = usb_serial or _serial_number_of(board._port_lister, path)
             if handshake_timeout is not None:
                 board.handshake(handshake_timeout)
         except BaseException:
@@ -536,7 +399,7 @@ class SerialBoard:
             if self._closed:
                 raise CommunicationError("board is closed")
             while True:
-                device = self._find_device(self.usb_serial)
+                device = _find_device(self._port_lister, self.usb_serial)
                 if device is not None:
                     break
                 if self._clock() >= deadline:
@@ -574,164 +437,3 @@ class SerialBoard:
     def _set_poll(port: Any) -> None:
         if getattr(port, "timeout", None) != _POLL:
             port.timeout = _POLL
-
-    def _serial_number_of(self, path: str) -> str | None:
-        real = os.path.realpath(path)  # /dev/serial/by-id/... is a symlink
-        try:
-            for info in self._port_lister():
-                if os.path.realpath(info.device) == real:
-                    return getattr(info, "serial_number", None)
-        except (ImportError, OSError):
-            return None
-        return None
-
-    def _find_device(self, usb_serial: str) -> str | None:
-        for info in self._port_lister():
-            if getattr(info, "serial_number", None) == usb_serial:
-                return info.device
-        return None
-
-    def _close_port(self) -> None:
-        port, self._port = self._port, None
-        if port is not None:
-            try:
-                port.close()
-            except OSError:
-                pass  # a vanished device may fail to close; the fd is released anyway
-
-    def _check_usable(self) -> None:
-        if self._closed:
-            raise CommunicationError("board is closed")
-        if self._disconnected is not None:
-            raise DisconnectedError(f"board disconnected ({self._disconnected}); call reconnect()")
-
-    def _lost(self, err: BaseException, during: str) -> DisconnectedError:
-        self._disconnected = f"{during}: {err}"
-        self._counts["DisconnectedError"] += 1
-        self._close_port()
-        return DisconnectedError(f"serial board vanished during {during}: {err}")
-
-    def _transact(
-        self, build: Callable[[int], bytes], what: str, *, timeout: float | None = None
-    ) -> Frame:
-        wait = self.reply_timeout if timeout is None else timeout
-        with self._lock:
-            self._check_usable()
-            sent: set[int] = set()
-            last: CommunicationError | None = None
-            for _attempt in range(self.tries):
-                self._seq = next_seq(self._seq)
-                seq = self._seq
-                sent.add(seq)
-                self._recent.append(seq)
-                self._drain()
-                try:
-                    self._write(build(seq), what)
-                    frame = self._await_reply(seq, sent, self._clock() + wait, what)
-                except (ChecksumError, PacketError, CommTimeoutError) as err:
-                    # A READY mid-transaction: the request may be lost; resend it.
-                    key = "BoardReset" if isinstance(err, _BoardReset) else type(err).__name__
-                    self._counts[key] += 1
-                    last = err
-                    continue
-                if frame.is_error:
-                    if _retryable(frame.error_code()):
-                        self._counts["ChecksumError"] += 1
-                        last = ChecksumError(f"board received a garbled {what} request")
-                        continue
-                    raise self._board_error(frame, what)
-                return frame
-            assert last is not None
-            kind = PacketError if isinstance(last, _BoardReset) else type(last)
-            raise kind(
-                f"{what}: no valid reply after {self.tries} tries; last: {last}", tries=self.tries
-            ) from last
-
-    def _board_error(self, frame: Frame, what: str) -> Exception:
-        code, text = frame.error_code(), frame.error_text()
-        message = f"board refused {what}: ERR {code} {text}"
-        if code == ErrorCode.RANGE:
-            return SafetyLimitError(message)
-        if code == ErrorCode.NO_GRIPPER:
-            return ConfigurationError(message)
-        return PacketError(message, tries=1)
-
-    def _await_reply(self, seq: int, sent: set[int], deadline: float, what: str) -> Frame:
-        while True:
-            line = self._read_line(deadline, what)
-            frame = decode_frame(line)
-            if frame.seq == seq:
-                return frame
-            if frame.seq == UNSOLICITED_SEQ:
-                self._note_unsolicited(frame)
-                if frame.is_ready:
-                    raise _BoardReset(f"board reset (READY) while awaiting {what}")
-                raise PacketError(f"board sent {frame.word} instead of a reply to {what}")
-            if frame.seq in sent or frame.seq in self._recent:
-                continue  # a late reply to an earlier try: skip it
-            raise PacketError(f"reply to {what} carries seq {frame.seq}, expected {seq}")
-
-    def _note_unsolicited(self, frame: Frame) -> None:
-        if frame.is_ready:
-            ident = parse_identity(frame)
-            self.identity = ident
-            self._ready_seen = ident
-            self.resets += 1
-
-    def _drain(self) -> None:
-        """Consume what has arrived before a request; keep READY, drop stale replies."""
-        waiting = self._in_waiting()
-        if waiting:
-            self._rx += self._read(waiting)
-        while True:
-            nl = self._rx.find(b"\n")
-            if nl < 0:
-                if len(self._rx) > MAX_LINE:
-                    self._rx.clear()
-                return
-            line = bytes(self._rx[: nl + 1])
-            del self._rx[: nl + 1]
-            try:
-                frame = decode_frame(line)
-            except (ChecksumError, PacketError):
-                continue
-            if frame.seq == UNSOLICITED_SEQ:
-                self._note_unsolicited(frame)
-
-    def _read_line(self, deadline: float, what: str = "READY") -> bytes:
-        while True:
-            nl = self._rx.find(b"\n")
-            if nl >= 0:
-                line = bytes(self._rx[: nl + 1])
-                del self._rx[: nl + 1]
-                return line
-            if len(self._rx) > MAX_LINE:
-                junk = bytes(self._rx[:24])
-                self._rx.clear()
-                raise PacketError(f"over-long line from the board while awaiting {what}: {junk!r}")
-            if self._clock() >= deadline:
-                raise CommTimeoutError(f"no reply to {what} in time")
-            waiting = self._in_waiting()
-            self._rx += self._read(waiting or 1)
-
-    def _in_waiting(self) -> int:
-        try:
-            return int(self._port.in_waiting)
-        except (OSError, ValueError, TypeError, AttributeError) as err:
-            raise self._lost(err, "in_waiting") from err
-
-    def _read(self, size: int) -> bytes:
-        try:
-            return bytes(self._port.read(size))
-        except (OSError, ValueError, TypeError, AttributeError) as err:
-            raise self._lost(err, "read") from err
-
-    def _write(self, data: bytes, what: str) -> None:
-        try:
-            self._port.write(data)
-        except OSError as err:
-            if type(err).__name__ == "SerialTimeoutException":  # retried by _transact
-                raise CommTimeoutError(f"write of {what} timed out") from err
-            raise self._lost(err, f"write of {what}") from err
-        except (ValueError, TypeError, AttributeError) as err:
-            raise self._lost(err, f"write of {what}") from err

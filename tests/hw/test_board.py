@@ -25,7 +25,7 @@ from ihmkit.errors import (  # noqa: E402
     PortBusyError,
     SafetyLimitError,
 )
-from ihmkit.hw import board as board_module  # noqa: E402
+from ihmkit.hw import _board_port  # noqa: E402
 from ihmkit.hw import board_protocol as bp  # noqa: E402
 from ihmkit.hw.board import WRITE_TIMEOUT, SerialBoard  # noqa: E402
 from ihmkit.hw.board_emulator import DEFAULT_IDENTITY, BoardEmulator  # noqa: E402
@@ -335,7 +335,7 @@ def test_port_settings(emu, monkeypatch):
     assert emu.resets == 0
     with SerialBoard.open(emu.port, dtr=False, serial_factory=RecordingSerial, port_lister=list):
         assert RecordingSerial.seen["dtr"] is False  # the explicit option is kept
-    monkeypatch.setattr(board_module, "_POSIX_TTY", False)  # as on Windows
+    monkeypatch.setattr(_board_port, "_POSIX_TTY", False)  # as on Windows
     with SerialBoard.open(emu.port, serial_factory=RecordingSerial, port_lister=list):
         assert RecordingSerial.seen["dtr"] is False and RecordingSerial.seen["rts"] is False
     with SerialBoard.open(emu.port, dtr=True, serial_factory=RecordingSerial, port_lister=list):
