@@ -135,7 +135,7 @@ def make_tick(hand: Hand, watchdog: Watchdog, start: float, max_pose_age: float)
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--log", default="sim_hand_check.jsonl", help="run log path (JSON lines)")
+    parser.add_argument("--log", default="vf_hand_check.jsonl", help="run log path (JSON lines)")
     parser.add_argument("--duration", type=float, default=5.0, help="run length, s")
     parser.add_argument("--seed", type=int, default=0, help="seed of the simulated noise")
     parser.add_argument(
