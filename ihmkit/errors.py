@@ -23,6 +23,7 @@ __all__ = [
     "ServoHardwareError",
     "StaleFeedbackError",
     "SafetyLimitError",
+    "MissingDependencyError",
 ]
 
 
@@ -99,3 +100,7 @@ class StaleFeedbackError(HardwareFault):
 
 class SafetyLimitError(ConfigurationError):
     """A command would exceed a configured position, current or velocity limit."""
+
+
+class MissingDependencyError(IhmkitError, ImportError):
+    """An optional dependency (an ihmkit extra such as ``hw`` or ``vision``) is missing."""

@@ -16,6 +16,7 @@ import sys
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from ihmkit._optional import require
 from ihmkit._validation import check_scalar
 from ihmkit.errors import CommunicationError, DisconnectedError, PortBusyError
 
@@ -29,7 +30,7 @@ PortLister = Callable[[], Iterable[Any]]
 
 
 def _default_port_lister() -> Iterable[Any]:
-    from serial.tools import list_ports
+    list_ports = require("serial.tools.list_ports")
 
     return list_ports.comports()
 
@@ -135,7 +136,7 @@ def open_serial_port(
     CommunicationError
         On any other failure to open, e.g. no permission (join the ``dialout`` group).
     """
-    import serial
+    serial = require("serial")
 
     factory = serial.Serial if serial_factory is None else serial_factory
     port = factory()

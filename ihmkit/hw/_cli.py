@@ -8,6 +8,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from ihmkit._optional import require
 from ihmkit.errors import CommunicationError, ConfigurationError, PortBusyError
 
 __all__ = ["register", "run_scan", "run_doctor", "DOCTOR_BAUDS"]
@@ -114,7 +115,7 @@ def _stderr(line: str) -> None:
 
 def _available_ports() -> list[str]:
     try:
-        from serial.tools import list_ports
+        list_ports = require("serial.tools.list_ports")
     except ImportError:  # pragma: no cover
         return []
     return sorted(info.device for info in list_ports.comports())

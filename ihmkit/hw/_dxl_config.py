@@ -12,6 +12,7 @@ import threading
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+from ihmkit._optional import require
 from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError, DisconnectedError
 from ihmkit.hw._dxl_port import _check_protocol
@@ -51,7 +52,7 @@ class _Configuration:
         self.reboot_faulted = bool(reboot_faulted)
         self.protocol = _check_protocol(protocol)
         if packet_handler is None:
-            import dynamixel_sdk
+            dynamixel_sdk = require("dynamixel_sdk")
 
             packet_handler = dynamixel_sdk.PacketHandler(self.protocol)
         self._ph = packet_handler

@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ihmkit._optional import require
 from ihmkit._validation import check_scalar
 from ihmkit.errors import (
     ChecksumError,
@@ -114,7 +115,7 @@ def _warn_latency(port: str, timer: int | None, stacklevel: int = 3) -> None:
 def adapter_serial_number(port: str) -> str | None:
     """USB serial number of the adapter behind ``port`` (None for ptys and unknown ports)."""
     try:
-        from serial.tools import list_ports
+        list_ports = require("serial.tools.list_ports")
     except ImportError:  # pragma: no cover - pyserial is a dependency of the hw extra
         return None
     real = os.path.realpath(port)
@@ -132,7 +133,7 @@ def find_port_by_serial(serial_number: str) -> str:
     DisconnectedError
         No adapter with that serial number is plugged in.
     """
-    from serial.tools import list_ports
+    list_ports = require("serial.tools.list_ports")
 
     for info in list_ports.comports():
         if info.serial_number == serial_number:
@@ -142,8 +143,8 @@ def find_port_by_serial(serial_number: str) -> str:
 
 @functools.cache
 def _port_handler_class() -> type:
-    import dynamixel_sdk
-    import serial
+    dynamixel_sdk = require("dynamixel_sdk")
+    serial = require("serial")
 
     class ExclusivePortHandler(dynamixel_sdk.PortHandler):
         """SDK port handler that locks the port and uses a configurable latency allowance."""
@@ -291,7 +292,7 @@ def scan(
     then pings again, patiently, any servo whose reply came too late. No latency-timer
     warning is issued here; callers report it (``ihmkit hw doctor`` does).
     """
-    import dynamixel_sdk
+    dynamixel_sdk = require("dynamixel_sdk")
 
     protocol = _check_protocol(protocol)
     if latency_ms is None:

@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
+from ihmkit._optional import require
 from ihmkit.errors import (
     ChecksumError,
     CommTimeoutError,
@@ -327,7 +328,7 @@ class _Transactions:
 
     def _write_many(self, field: str, values: Mapping[MotorConfig, int]) -> None:
         """Sync write one field of several motors (no status packets on a sync write)."""
-        import dynamixel_sdk
+        dynamixel_sdk = require("dynamixel_sdk")
 
         motors = list(values)
         fld = motors[0].spec.field(field)

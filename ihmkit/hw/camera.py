@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from ihmkit._optional import require
 from ihmkit._validation import check_array, check_scalar
 from ihmkit.errors import ConfigurationError, DisconnectedError, StaleFeedbackError
 from ihmkit.hw.interfaces import StampedPose
@@ -127,7 +128,7 @@ class CameraIntrinsics:
         ConfigurationError
             If the file cannot be read or lacks either key.
         """
-        import cv2
+        cv2 = require("cv2")
 
         store = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
         try:
@@ -150,7 +151,7 @@ class CameraIntrinsics:
         distortion_key: str = "distortion_coefficients",
     ) -> None:
         """Write the intrinsics with ``cv2.FileStorage`` (format from the suffix)."""
-        import cv2
+        cv2 = require("cv2")
 
         store = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
         try:
@@ -229,7 +230,7 @@ def planar_pose_from_transform(hand_to_object: np.ndarray) -> Pose2D:
 
 
 def _make_detector(setup: ArucoSetup) -> Any:
-    import cv2
+    cv2 = require("cv2")
 
     try:
         dict_id = getattr(cv2.aruco, setup.dictionary)
@@ -248,7 +249,7 @@ def estimate_marker_transforms(
     Markers whose id is not in ``setup.markers`` are ignored; an image without any
     known marker gives an empty dict.
     """
-    import cv2
+    cv2 = require("cv2")
 
     det = _make_detector(setup) if detector is None else detector
     img = np.asarray(image)
@@ -385,7 +386,7 @@ class ArucoPoseSource:
         DisconnectedError
             If OpenCV cannot open ``device``.
         """
-        import cv2
+        cv2 = require("cv2")
 
         capture = cv2.VideoCapture(device)
         if not capture.isOpened():
