@@ -24,8 +24,9 @@ QUERIES = {
     "near": (S(0.09, 0.1, 3), S(0.095, 0.104, 3)),
     "far": (S(0.07, 0.066, 2), S(0.125, 0.13, 2)),
     "two_rotations": (S(0.08, 0.1, 3), S(0.1, 0.09, 1)),
-    # starts in the corner where no turn is feasible: slide out, turn twice, come back
-    "detour": (S(0.07, 0.08, 3), S(0.13, 0.125, 1)),
+    # ends next to the infeasible corner (high d_L, low d_R): two turns and a way round
+    # it; the hardest of 3000 random queries for the planner's heuristic
+    "detour": (S(0.094, 0.092, 1), S(0.107, 0.068, 3)),
 }
 
 
@@ -128,10 +129,11 @@ def baseline_plan(planner, start, goal, epsilon, beta):
     gk, rest = divmod(gn, m * m)
     gi, gj = divmod(rest, m)
 
+    routes = {f: lat.turn_routes(f, gk) for f in range(k)}
+
     def h(s):
         f, i, j = s
-        turns = min((f - gk) % k, (gk - f) % k)
-        return max(abs(i - gi) + abs(j - gj), turns * lat.min_turn_travel)
+        return min(abs(gi - i - tl) + abs(gj - j - tr) + c for tl, tr, c in routes[f])
 
     def successors(s):
         f, i, j = s

@@ -22,9 +22,10 @@ hand, object and resolution, vectorised, and cached as successor lists.
 Step cost is the contact travel (one lattice step per slide, ``|dd_L| + |dd_R|``
 per rotation, plus an optional ``rotation_cost``), counted in lattice steps inside
 the search so that sums stay exact, and reported in metres. The heuristic is the
-larger of the Manhattan distance in ``(d_L, d_R)`` and the fewest turns to the goal
-face times the cheapest turn's travel, plus the turns' ``rotation_cost``. It is
-admissible and consistent, so ``epsilon = beta = 1`` plans are optimal.
+turns' cost on the cheaper way round the faces plus the Manhattan distance the
+slides must still cover after the turns' displacement
+(:meth:`VFLattice.heuristic_table`). It is admissible and consistent, so
+``epsilon = beta = 1`` plans are optimal.
 """
 
 from __future__ import annotations
@@ -146,10 +147,6 @@ class VFLattice:
         ]
         self.cw_cost = [float(self.cw_di[face] + self.cw_dj[face]) + extra for face in range(k)]
         self.ccw_cost = [self.cw_cost[nxt[face]] for face in range(k)]
-        travel = self.cw_di + self.cw_dj
-        self.min_turn_travel = (
-            float(travel[f.cw_consistent].min()) if f.cw_consistent.any() else 0.0
-        )
         self.searcher = LatticeSearch(self)
         self._lock = threading.Lock()  # the searcher's buffers serve one query at a time
 
@@ -259,19 +256,52 @@ class VFLattice:
         bounds = np.searchsorted(src_a[order], np.arange(k * mm + 1)).tolist()
         return [edges[bounds[n] : bounds[n + 1]] for n in range(k * mm)]
 
+    def turn_routes(self, face: int, goal_face: int) -> tuple[tuple[int, int, float], ...]:
+        """The two ways round the faces: ``(dd_L, dd_R, cost)`` in lattice steps.
+
+        The contact displacement and cost of the clockwise turns from ``face`` down to
+        ``goal_face``, and of the counter-clockwise turns up to it (none when the faces
+        are equal). Any other sequence of turns adds pairs that cancel or whole loops,
+        whose displacement is never shorter than their cost.
+        """
+        k = self.k
+        cw_l = cw_r = ccw_l = ccw_r = 0
+        cw_c = ccw_c = 0.0
+        f = face
+        while f != goal_face:
+            cw_l, cw_r, cw_c = cw_l + self.cw_di[f], cw_r - self.cw_dj[f], cw_c + self.cw_cost[f]
+            f = (f - 1) % k
+        f = face
+        while f != goal_face:
+            up = (f + 1) % k
+            ccw_l, ccw_r = ccw_l - self.cw_di[up], ccw_r + self.cw_dj[up]
+            ccw_c += self.ccw_cost[f]
+            f = up
+        return (int(cw_l), int(cw_r), cw_c), (int(ccw_l), int(ccw_r), ccw_c)
+
     def heuristic_table(self, goal: int) -> list[float]:
-        """Admissible, consistent cost-to-go to ``goal`` (lattice steps), one per node."""
-        k, m, res = self.k, self.m, self.resolution
+        """Admissible, consistent cost-to-go to ``goal`` (lattice steps), one per node.
+
+        For each way round the faces (:meth:`turn_routes`), the turns' cost plus the
+        Manhattan distance the slides must still cover after the turns' displacement;
+        the smaller of the two. Slides cost their length and turns their travel, so
+        no plan is cheaper (the tests also check it against exact costs-to-go).
+        """
+        k, m = self.k, self.m
         goal = check_node_index("goal", goal, self.n_nodes)
         gk, rest = divmod(goal, m * m)
         gi, gj = divmod(rest, m)
-        i = np.abs(np.arange(m) - gi)[:, None]
-        j = np.abs(np.arange(m) - gj)[None, :]
-        manhattan = (i + j).astype(float)
-        faces = np.arange(k)
-        turns = np.minimum((faces - gk) % k, (gk - faces) % k).astype(float)[:, None, None]
-        h = np.maximum(manhattan[None], turns * self.min_turn_travel)
-        h += turns * (self.rotation_cost / res)
+        di = (gi - np.arange(m))[:, None]  # slides still needed on each finger, steps
+        dj = (gj - np.arange(m))[None, :]
+        h = np.empty((k, m, m))
+        for face in range(k):
+            h[face] = np.min(
+                [
+                    np.abs(di - t_l) + np.abs(dj - t_r) + cost
+                    for t_l, t_r, cost in self.turn_routes(face, gk)
+                ],
+                axis=0,
+            )
         return h.ravel().tolist()
 
 

@@ -207,7 +207,8 @@ def test_infeasible_and_outside_goals(planner):
 
 def test_search_limits_are_honoured(square):
     planner = VFPlanner(square)
-    start, goal = FingerSpaceState(0.075, 0.075, 3), FingerSpaceState(0.107, 0.115, 1)
+    # a query that needs about 1100 expansions (the benchmarks' detour query)
+    start, goal = FingerSpaceState(0.094, 0.092, 1), FingerSpaceState(0.107, 0.068, 3)
     with pytest.raises(NoPathError, match="max_expansions=10") as info:
         planner.plan(start, goal, epsilon=1.0, beta=1.0, max_expansions=10)
     assert info.value.expansions == 10 and info.value.reason == "max_expansions"
@@ -349,3 +350,21 @@ def test_thin_object_turns_match_rotation_feasible():
             turns += allowed
             blocked += not allowed
     assert turns > 100 and blocked > 0
+
+
+def test_heuristic_is_admissible_and_consistent(planner, reference, rng):
+    """Against exact costs-to-go (Dijkstra on the reversed graph) and over every move."""
+    _, _, graph = reference
+    lat = planner.lattice
+    nodes = np.flatnonzero(lat.feasible.ravel())
+    for goal in rng.choice(nodes, 6, replace=False):
+        goal = int(goal)
+        h = np.array(lat.heuristic_table(goal))
+        exact = dijkstra(graph.T.tocsr(), indices=goal)
+        reach = np.isfinite(exact)
+        assert h[goal] == 0.0
+        assert np.all(h[reach] * RES <= exact[reach] + 1e-9)
+        assert np.mean(h[reach] * RES >= exact[reach] - 1e-9) > 0.5  # and usually exact
+        for node in nodes[::3]:
+            for child, _, cost in lat.successors[node]:
+                assert h[node] <= cost + h[child] + 1e-9
