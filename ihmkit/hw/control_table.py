@@ -252,6 +252,28 @@ class ModelSpec:
 _X_TICK = 2.0 * math.pi / 4096.0
 _RX_TICK = math.radians(300.0) / 1024.0
 
+
+def _protocol1(
+    name: str, number: int, rad_per_tick: float, ticks: int, rpm_unit: float, max_rpm: float
+) -> ModelSpec:
+    """A Protocol 1.0 model (MX/RX): no current sensing, EEPROM below address 24."""
+    return ModelSpec(
+        name=name,
+        model_number=number,
+        protocol=1.0,
+        rad_per_tick=rad_per_tick,
+        center_ticks=ticks // 2,
+        max_ticks=ticks - 1,
+        velocity_unit=rpm_unit * RPM_TO_RAD_S,
+        current_unit=None,
+        max_current_units=0,
+        max_velocity=max_rpm * RPM_TO_RAD_S,
+        eeprom_end=24,
+        table_size=50,
+        table=PROTOCOL1_TABLE,
+    )
+
+
 MODELS: Mapping[str, ModelSpec] = MappingProxyType(
     {
         "XM430-W350": ModelSpec(
@@ -269,66 +291,10 @@ MODELS: Mapping[str, ModelSpec] = MappingProxyType(
             table_size=147,
             table=X_SERIES_TABLE,
         ),
-        "MX-28": ModelSpec(
-            name="MX-28",
-            model_number=29,
-            protocol=1.0,
-            rad_per_tick=_X_TICK,
-            center_ticks=2048,
-            max_ticks=4095,
-            velocity_unit=0.114 * RPM_TO_RAD_S,
-            current_unit=None,
-            max_current_units=0,
-            max_velocity=55.0 * RPM_TO_RAD_S,
-            eeprom_end=24,
-            table_size=50,
-            table=PROTOCOL1_TABLE,
-        ),
-        "RX-28": ModelSpec(
-            name="RX-28",
-            model_number=28,
-            protocol=1.0,
-            rad_per_tick=_RX_TICK,
-            center_ticks=512,
-            max_ticks=1023,
-            velocity_unit=0.111 * RPM_TO_RAD_S,
-            current_unit=None,
-            max_current_units=0,
-            max_velocity=67.0 * RPM_TO_RAD_S,
-            eeprom_end=24,
-            table_size=50,
-            table=PROTOCOL1_TABLE,
-        ),
-        "RX-64": ModelSpec(
-            name="RX-64",
-            model_number=64,
-            protocol=1.0,
-            rad_per_tick=_RX_TICK,
-            center_ticks=512,
-            max_ticks=1023,
-            velocity_unit=0.111 * RPM_TO_RAD_S,
-            current_unit=None,
-            max_current_units=0,
-            max_velocity=64.0 * RPM_TO_RAD_S,
-            eeprom_end=24,
-            table_size=50,
-            table=PROTOCOL1_TABLE,
-        ),
-        "RX-10": ModelSpec(
-            name="RX-10",
-            model_number=10,
-            protocol=1.0,
-            rad_per_tick=_RX_TICK,
-            center_ticks=512,
-            max_ticks=1023,
-            velocity_unit=0.111 * RPM_TO_RAD_S,
-            current_unit=None,
-            max_current_units=0,
-            max_velocity=54.0 * RPM_TO_RAD_S,
-            eeprom_end=24,
-            table_size=50,
-            table=PROTOCOL1_TABLE,
-        ),
+        "MX-28": _protocol1("MX-28", 29, _X_TICK, 4096, 0.114, 55.0),
+        "RX-28": _protocol1("RX-28", 28, _RX_TICK, 1024, 0.111, 67.0),
+        "RX-64": _protocol1("RX-64", 64, _RX_TICK, 1024, 0.111, 64.0),
+        "RX-10": _protocol1("RX-10", 10, _RX_TICK, 1024, 0.111, 54.0),
     }
 )
 """Supported models by name."""

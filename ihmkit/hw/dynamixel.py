@@ -73,6 +73,7 @@ from ihmkit.hw.control_table import (
     velocity_to_rad_s,
 )
 from ihmkit.hw.interfaces import Clock, OperatingMode
+from ihmkit.hw.safety._policy import report_failures
 
 __all__ = [
     "DynamixelBus",
@@ -416,12 +417,7 @@ class DynamixelBus(_Configuration, _GoalWrites, _Modes, _Maintenance, _Transacti
             failures = self.apply_end_policy() if not self._closed else {}
         finally:
             self.close()
-        if failures:
-            detail = ", ".join(f"{n} ({type(e).__name__}: {e})" for n, e in failures.items())
-            message = f"end policy {self.end_policy.value} not applied to: {detail}"
-            if exc is None:
-                raise HardwareFault(message) from next(iter(failures.values()))
-            exc.add_note(message)
+        report_failures(failures, f"end policy {self.end_policy.value} not applied to", exc)
         return False
 
     def close(self) -> None:

@@ -377,10 +377,22 @@ class SafeStateGuard:
             if exc is not None:
                 raise err from exc
             raise
-        if failures:
-            detail = ", ".join(f"{n} ({type(e).__name__}: {e})" for n, e in failures.items())
-            message = f"safe state ({self.policy.value}) not reached for motors: {detail}"
-            if exc is None:
-                raise HardwareFault(message) from next(iter(failures.values()))
-            exc.add_note(message)
+        report_failures(failures, f"safe state ({self.policy.value}) not reached for motors", exc)
         return False
+
+
+def report_failures(
+    failures: Mapping[str, BaseException], what: str, exc: BaseException | None
+) -> None:
+    """Make an end policy's per-motor failures heard at the end of a ``with`` block.
+
+    With no exception in flight, raise :class:`HardwareFault` naming each motor; with
+    one, add the same text to it as a note so that the original error stays on top.
+    """
+    if not failures:
+        return
+    detail = ", ".join(f"{n} ({type(e).__name__}: {e})" for n, e in failures.items())
+    message = f"{what}: {detail}"
+    if exc is None:
+        raise HardwareFault(message) from next(iter(failures.values()))
+    exc.add_note(message)
