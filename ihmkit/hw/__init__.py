@@ -8,10 +8,11 @@ pyserial, dynamixel-sdk and OpenCV only when a device is opened.
 name                   module
 =====================  ================================================================
 ``DynamixelBus``       :mod:`ihmkit.hw.dynamixel` (Protocol 2.0 and 1.0 servos)
-``MotorConfig``        :mod:`ihmkit.hw.control_table`
+``BusOptions``         :mod:`ihmkit.hw.dynamixel`
+``MotorConfig``        :mod:`ihmkit.hw.dynamixel.control_table`
 ``SerialBoard``        :mod:`ihmkit.hw.board` (friction surfaces, parallel gripper)
 ``ArucoPoseSource``    :mod:`ihmkit.hw.camera`
-``DxlEmulator``        :mod:`ihmkit.hw.dxl_emulator` (servos on a pty, real packets)
+``DxlEmulator``        :mod:`ihmkit.hw.dynamixel.emulator` (servos on a pty, real packets)
 ``BoardEmulator``      :mod:`ihmkit.hw.board_emulator` (the board firmware on a pty)
 ``Fake*``              :mod:`ihmkit.hw.fakes` (in-memory, with fault injection)
 ``SimulatedHand``      :mod:`ihmkit.hw.sim` (fakes + plant + simulated clock)
@@ -34,12 +35,13 @@ from ihmkit.hw.interfaces import (
 
 _LAZY = {
     "DynamixelBus": "dynamixel",
-    "MotorConfig": "control_table",
+    "BusOptions": "dynamixel",
+    "MotorConfig": "dynamixel.control_table",
     "SerialBoard": "board",
     "ArucoPoseSource": "camera",
     "ArucoSetup": "camera",
     "CameraIntrinsics": "camera",
-    "DxlEmulator": "dxl_emulator",
+    "DxlEmulator": "dynamixel.emulator",
     "BoardEmulator": "board_emulator",
     "FakeServoBus": "fakes",
     "FakeFrictionBoard": "fakes",
@@ -53,8 +55,8 @@ _LAZY = {
     "RunLog": "safety",
     "read_run_log": "safety",
     "run_loop": "loop",
-    "load_calibration": "calibration",
-    "save_calibration": "calibration",
+    "load_calibration": "dynamixel.calibration",
+    "save_calibration": "dynamixel.calibration",
 }
 
 __all__ = [

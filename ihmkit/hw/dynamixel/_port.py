@@ -1,13 +1,14 @@
-"""Ports for :mod:`ihmkit.hw.dynamixel`: open, lock, latency timer, scan, SDK results.
+"""Ports of :mod:`ihmkit.hw.dynamixel`: open, lock, latency timer, adapters, SDK results.
 
 * :func:`open_port_handler` builds a ``dynamixel_sdk`` port handler that opens its
   port exclusively, waits for replies in ``select`` instead of spinning, and uses a
   configurable latency allowance; a busy or missing port raises
   :class:`~ihmkit.errors.PortBusyError` / :class:`~ihmkit.errors.DisconnectedError`.
 * :func:`read_latency_timer_ms` reads the USB adapter's latency timer (Linux sysfs);
-  :class:`LatencyTimerWarning` is issued when it is above 1 ms.
-* :func:`adapter_serial_number` / :func:`find_port_by_serial` tie a port to its adapter.
-* :func:`scan` finds the servos on a bus (broadcast ping on 2.0, per-id ping on 1.0).
+  :class:`LatencyTimerWarning` is issued when it is above 1 ms. Callers that need
+  another source (a test, another OS) hand in their own ``latency_reader``.
+* :func:`adapter_serial_number` / :func:`find_port_by_serial` tie a port to its
+  adapter; both take a ``list_ports`` callable (pyserial's ``comports`` by default).
 * The SDK's ``COMM_*`` results are mapped to :mod:`ihmkit.errors` classes here.
 
 ``dynamixel_sdk`` and ``serial`` are imported inside the functions that need them.
@@ -19,9 +20,8 @@ import errno
 import functools
 import os
 import select
-import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +37,6 @@ from ihmkit.errors import (
     PacketError,
     PortBusyError,
 )
-from ihmkit.hw.control_table import model_by_number
 
 __all__ = [
     "LatencyTimerWarning",
@@ -46,7 +45,9 @@ __all__ = [
     "find_port_by_serial",
     "make_port_handler",
     "open_port_handler",
-    "scan",
+    "system_ports",
+    "LatencyReader",
+    "PortLister",
     "SDK_LATENCY_MS",
     "SYSFS_USB_SERIAL",
 ]
@@ -112,20 +113,33 @@ def _warn_latency(port: str, timer: int | None, stacklevel: int = 3) -> None:
         )
 
 
-def adapter_serial_number(port: str) -> str | None:
-    """USB serial number of the adapter behind ``port`` (None for ptys and unknown ports)."""
+LatencyReader = Callable[[str], "int | None"]
+"""``reader(port) -> latency timer in ms, or None when unknown``."""
+
+PortLister = Callable[[], Iterable[Any]]
+"""``lister() -> port infos``, each with ``device`` and ``serial_number`` attributes
+(pyserial's ``serial.tools.list_ports.comports`` is the default)."""
+
+
+def system_ports() -> list[Any]:
+    """The serial ports pyserial sees (``serial.tools.list_ports.comports()``)."""
     try:
         list_ports = require("serial.tools.list_ports")
     except ImportError:  # pragma: no cover - pyserial is a dependency of the hw extra
-        return None
+        return []
+    return list(list_ports.comports())
+
+
+def adapter_serial_number(port: str, *, list_ports: PortLister = system_ports) -> str | None:
+    """USB serial number of the adapter behind ``port`` (None for ptys and unknown ports)."""
     real = os.path.realpath(port)
-    for info in list_ports.comports():
+    for info in list_ports():
         if info.device in (port, real) and info.serial_number:
             return str(info.serial_number)
     return None
 
 
-def find_port_by_serial(serial_number: str) -> str:
+def find_port_by_serial(serial_number: str, *, list_ports: PortLister = system_ports) -> str:
     """Device path of the USB adapter with ``serial_number`` (stable across replugging).
 
     Raises
@@ -133,9 +147,7 @@ def find_port_by_serial(serial_number: str) -> str:
     DisconnectedError
         No adapter with that serial number is plugged in.
     """
-    list_ports = require("serial.tools.list_ports")
-
-    for info in list_ports.comports():
+    for info in list_ports():
         if info.serial_number == serial_number:
             return str(info.device)
     raise DisconnectedError(f"no USB serial adapter with serial number {serial_number!r}")
@@ -246,12 +258,14 @@ def open_port_handler(
     latency_ms: float | None = None,
     exclusive: bool = True,
     warn_latency: bool = True,
+    latency_reader: LatencyReader = read_latency_timer_ms,
 ) -> Any:
     """Build and open a port handler at ``baudrate``; warn when the latency timer is high.
 
     ``latency_ms=None`` uses the adapter's latency timer when it can be read (at least
     4 ms) and the SDK's 16 ms otherwise. ``warn_latency`` warns with
-    :class:`LatencyTimerWarning` when that timer is above 1 ms.
+    :class:`LatencyTimerWarning` when that timer is above 1 ms. ``latency_reader``
+    reads the timer (:func:`read_latency_timer_ms` by default).
 
     Raises
     ------
@@ -261,7 +275,7 @@ def open_port_handler(
         The baud rate is not a positive int, or not one the SDK supports.
     """
     baudrate = _check_baudrate(baudrate)
-    timer = read_latency_timer_ms(port)
+    timer = latency_reader(port)
     if warn_latency:
         _warn_latency(port, timer)
     if latency_ms is None:
@@ -274,123 +288,6 @@ def open_port_handler(
     if not ok:
         raise ConfigurationError(f"baud rate {baudrate} is not supported by dynamixel_sdk")
     return handler
-
-
-def scan(
-    port: str,
-    baudrate: int,
-    protocol: float = 2.0,
-    *,
-    ids: Sequence[int] | None = None,
-    latency_ms: float | None = None,
-    exclusive: bool = True,
-) -> dict[int, str]:
-    """Find the servos on a bus: ``{id: model name}`` (``"model N"`` when unsupported).
-
-    Protocol 2.0 uses one broadcast ping (about 1.4 s at 57600 baud, 0.8 s at 1 Mbps);
-    Protocol 1.0 pings each id in turn with a short timeout (about 2 s for all ids),
-    then pings again, patiently, any servo whose reply came too late. No latency-timer
-    warning is issued here; callers report it (``ihmkit hw doctor`` does).
-    """
-    dynamixel_sdk = require("dynamixel_sdk")
-
-    protocol = _check_protocol(protocol)
-    if latency_ms is None:
-        timer = read_latency_timer_ms(port)
-        latency_ms = 2.0 if timer is None else timer + 1.0  # late replies are re-pinged
-    handler = open_port_handler(
-        port, baudrate, latency_ms=latency_ms, exclusive=exclusive, warn_latency=False
-    )
-    packets = dynamixel_sdk.PacketHandler(protocol)
-    found: dict[int, int] = {}
-    try:
-        if protocol == 2.0 and ids is None:
-            data, result = packets.broadcastPing(handler)
-            if result not in (_COMM_SUCCESS, _COMM_RX_TIMEOUT, _COMM_RX_CORRUPT):
-                raise _comm_result_error(result, "broadcast ping", (), 1)
-            found = {int(i): int(v[0]) for i, v in data.items()}
-        else:
-            found = _ping_each(handler, packets, range(253) if ids is None else ids)
-    except _PORT_ERRORS as err:
-        raise _port_error(port, err) from err
-    finally:
-        try:
-            handler.closePort()
-        except _PORT_ERRORS:
-            pass
-    out = {}
-    for dxl_id, number in sorted(found.items()):
-        try:
-            out[dxl_id] = model_by_number(number, protocol).name
-        except ConfigurationError:
-            out[dxl_id] = f"model {number}"
-    return out
-
-
-def _ping_each(handler: Any, packets: Any, ids: Sequence[int]) -> dict[int, int]:
-    """Ping ids one by one with a short timeout; re-ping any servo that answered late.
-
-    Every byte received during the sweep is tapped (the SDK would discard a reply
-    that missed its timeout), so a slow servo's late status packet is still seen, and
-    that id is pinged again with a patient timeout.
-    """
-    found: dict[int, int] = {}
-
-    def ping(dxl_id: int) -> None:
-        try:
-            model, result, _ = packets.ping(handler, dxl_id)
-        except IndexError:
-            return
-        finally:
-            handler.is_using = False
-        if result == _COMM_SUCCESS:
-            found[dxl_id] = int(model)
-
-    tapping = hasattr(handler, "tap")
-    if tapping:
-        handler.tap = bytearray()
-    try:
-        for dxl_id in ids:
-            ping(dxl_id)
-        if tapping:
-            time.sleep(0.05)  # let the last late replies arrive
-            handler.clearPort()
-            late = bytes(handler.tap)
-        else:
-            late = b""
-    finally:
-        if tapping:
-            handler.tap = None
-    slow = sorted(set(_status_ids(late)) - set(found))
-    if slow:
-        quick = handler.latency_ms
-        handler.latency_ms = max(quick, 50.0)  # patient: a 102 ms window per try
-        try:
-            for dxl_id in slow:
-                for _ in range(3):  # it answered once: give it every chance
-                    ping(dxl_id)
-                    if dxl_id in found:
-                        break
-        finally:
-            handler.latency_ms = quick
-    return found
-
-
-def _status_ids(data: bytes) -> list[int]:
-    """Ids of the Protocol 1.0 status packets in a byte stream (checksums verified)."""
-    ids = []
-    i = 0
-    while i + 6 <= len(data):
-        if data[i] == 0xFF and data[i + 1] == 0xFF and data[i + 2] < 0xFE:
-            length = data[i + 3]
-            end = i + 4 + length
-            if length >= 2 and end <= len(data):
-                if (~sum(data[i + 2 : end - 1]) & 0xFF) == data[end - 1]:
-                    ids.append(data[i + 2])
-                    i = end
-                    continue
-        i += 1
-    return ids
 
 
 def _check_baudrate(baudrate: int) -> int:

@@ -3,8 +3,8 @@ import math
 import pytest
 
 from ihmkit.errors import ConfigurationError
-from ihmkit.hw import control_table as ct
-from ihmkit.hw.control_table import MODELS, MotorConfig, model_spec
+from ihmkit.hw.dynamixel import control_table as ct
+from ihmkit.hw.dynamixel.control_table import MODELS, MotorConfig, model_spec
 from ihmkit.hw.interfaces import OperatingMode
 
 XM = MODELS["XM430-W350"]

@@ -7,8 +7,8 @@ import threading
 import pytest
 
 from ihmkit.errors import ConfigurationError
-from ihmkit.hw.dxl_emulator import DxlEmulator, ManualClock, _stuff, _unstuff, crc16
 from ihmkit.hw.dynamixel import make_port_handler
+from ihmkit.hw.dynamixel.emulator import DxlEmulator, _stuff, _unstuff, crc16
 
 sdk = pytest.importorskip("dynamixel_sdk")
 
@@ -18,11 +18,6 @@ P1 = {1: "RX-28", 2: "MX-28"}
 
 def _open_fds():
     return set(os.listdir("/proc/self/fd")) if os.path.isdir("/proc/self/fd") else set()
-
-
-@pytest.fixture
-def clock():
-    return ManualClock()
 
 
 @pytest.fixture

@@ -5,10 +5,10 @@ import time
 import pytest
 
 from ihmkit import cli
-from ihmkit.hw import _dxl_port
 from ihmkit.hw import dynamixel as dxl
-from ihmkit.hw.control_table import MotorConfig
-from ihmkit.hw.dxl_emulator import DxlEmulator
+from ihmkit.hw.dynamixel.cli import run_doctor
+from ihmkit.hw.dynamixel.control_table import MotorConfig
+from ihmkit.hw.dynamixel.emulator import DxlEmulator
 
 pytest.importorskip("dynamixel_sdk")
 
@@ -97,14 +97,15 @@ def test_doctor_missing_port(capsys):
     assert code == 1 and "does not exist" in out and "fix:" in out
 
 
-def test_doctor_busy_port_and_latency_advice(capsys, monkeypatch):
-    monkeypatch.setattr(_dxl_port, "read_latency_timer_ms", lambda port, **kw: 16)
+def test_doctor_busy_port_and_latency_advice():
+    lines = []
     with DxlEmulator({20: "XM430-W350"}) as emu:
         handler = dxl.open_port_handler(emu.port, 57600, latency_ms=16, warn_latency=False)
         try:
-            code, out, _ = run(["hw", "doctor", "--port", emu.port], capsys)
+            code = run_doctor(emu.port, out=lines.append, latency_reader=lambda port: 16)
         finally:
             handler.closePort()
+    out = "\n".join(lines)
     assert code == 1
     assert "busy" in out
     assert "latency timer: 16 ms" in out and "latency_timer" in out
@@ -123,3 +124,20 @@ def test_bus_and_scan_agree(capsys):
         motors = [MotorConfig(f"m{i}", i, model) for i, model in found.items()]
         with dxl.DynamixelBus.open(emu.port, 1000000, motors) as bus:
             assert bus.read_positions() == {"m20": 0.0}
+
+
+def test_doctor_exits_non_zero_when_the_port_cannot_be_used(capsys):
+    # issue 11: /dev/null exists but is no serial port: no servo answered, so exit 1
+    code, out, _ = run(["hw", "doctor", "--port", "/dev/null", "--baud", "57600"], capsys)
+    assert code == 1
+    assert "cannot use the port" in out and "no servo answered" in out
+
+
+def test_scan_reports_the_injected_latency_timer():
+    lines, notes = [], []
+    with DxlEmulator({20: "XM430-W350"}) as emu:
+        code = dxl.cli.run_scan(
+            emu.port, 1000000, out=lines.append, err=notes.append, latency_reader=lambda p: 16
+        )
+    assert code == 0 and lines == ["20 XM430-W350"]
+    assert any("latency timer is 16 ms" in n for n in notes)

@@ -1,7 +1,7 @@
-"""The servo model behind :class:`~ihmkit.hw.dxl_emulator.DxlEmulator`.
+"""The servo model behind :class:`~ihmkit.hw.dynamixel.emulator.DxlEmulator`.
 
 :class:`EmulatedServo` keeps a control table in memory (layouts from
-:mod:`ihmkit.hw.control_table`) and moves toward its goal at most at its speed limit
+:mod:`ihmkit.hw.dynamixel.control_table`) and moves toward its goal at most at its speed limit
 in the time of an injected clock; :class:`ManualClock` is a simulated clock for
 deterministic runs. No I/O here: the emulator module speaks the wire protocols.
 """
@@ -11,18 +11,10 @@ from __future__ import annotations
 import threading
 
 from ihmkit.errors import ConfigurationError
-from ihmkit.hw.control_table import ModelSpec, to_signed, to_unsigned
+from ihmkit.hw.dynamixel import _wire
+from ihmkit.hw.dynamixel.control_table import ModelSpec, to_signed, to_unsigned
 
 __all__ = ["EmulatedServo", "ManualClock"]
-
-_P2_ERR_DATA_LIMIT = 6
-_P2_ERR_ACCESS = 7
-_P2_ALERT = 0x80
-_P1_ERR_ANGLE = 0x02
-_P1_ERR_INSTRUCTION = 0x40
-_X_POSITION_MODES = (3, 4, 5)
-_WATCHDOG_UNIT_S = 0.020
-_WATCHDOG_TRIPPED = 0xFF
 
 
 class ManualClock:
@@ -60,7 +52,7 @@ class EmulatedServo:
     dxl_id : int
         Servo ID.
     spec : ModelSpec
-        Model (from :mod:`ihmkit.hw.control_table`).
+        Model (from :mod:`ihmkit.hw.dynamixel.control_table`).
     now : float
         Clock time at power-on, s.
     position_ticks : int, optional
@@ -141,9 +133,9 @@ class EmulatedServo:
     def _mode(self) -> str:
         if self.spec.protocol == 2.0:
             mode = self.get("operating_mode")
-            if mode in _X_POSITION_MODES:
+            if mode in _wire.X_POSITION_MODE_CODES:
                 return "position"
-            if mode == 1:
+            if mode == _wire.X_VELOCITY_CODE:
                 return "velocity"
             return "current"
         wheel = self.get("cw_angle_limit") == 0 and self.get("ccw_angle_limit") == 0
@@ -153,16 +145,16 @@ class EmulatedServo:
         if self.spec.protocol != 2.0 or self._mode() == "position":
             return None
         value = self.table[self.spec.field("bus_watchdog").address]
-        if value == 0 or value == _WATCHDOG_TRIPPED or not self.get("torque_enable"):
+        if value == 0 or value == _wire.WATCHDOG_TRIPPED or not self.get("torque_enable"):
             return None
-        return self.last_comm + value * _WATCHDOG_UNIT_S
+        return self.last_comm + value * _wire.WATCHDOG_UNIT_S
 
     def advance(self, now: float) -> None:
         """Move the servo from its last update to clock time ``now``."""
         deadline = self._watchdog_armed_until()
         if deadline is not None and self.t < deadline <= now:
             self._integrate(deadline)
-            self.table[self.spec.field("bus_watchdog").address] = _WATCHDOG_TRIPPED
+            self.table[self.spec.field("bus_watchdog").address] = _wire.WATCHDOG_TRIPPED
             self.set("goal_velocity", 0)
             self.set("goal_current", 0)
         self._integrate(now)
@@ -196,7 +188,10 @@ class EmulatedServo:
                 limit = max(1, self.get("current_limit"))
                 vel = vmax * max(-1.0, min(1.0, self.get("goal_current") / limit))
                 self.pos += vel / spec.rad_per_tick * dt
-            if not (spec.protocol == 2.0 and self.get("operating_mode") == 4):
+            if not (
+                spec.protocol == 2.0
+                and self.get("operating_mode") == _wire.X_EXTENDED_POSITION_CODE
+            ):
                 self.pos = max(0.0, min(float(spec.max_ticks), self.pos))
         self.vel_rad_s = vel
         self._publish()
@@ -210,7 +205,7 @@ class EmulatedServo:
         if spec.protocol == 2.0:
             self.set("present_velocity", units)
             current = self.get("goal_current") if self._mode() == "current" else 0
-            if self.get("operating_mode") == 5 and moving:
+            if self.get("operating_mode") == _wire.X_CURRENT_BASED_POSITION_CODE and moving:
                 current = self.get("goal_current") // 4
             self.set("present_current", current if self.get("torque_enable") else 0)
         else:
@@ -227,7 +222,7 @@ class EmulatedServo:
     def status_error(self, code: int = 0) -> int:
         """Error byte of a status packet answering an instruction that produced ``code``."""
         if self.spec.protocol == 2.0:
-            return code | (_P2_ALERT if self.get("hardware_error_status") else 0)
+            return code | (_wire.P2_ALERT if self.get("hardware_error_status") else 0)
         return code | self.p1_error
 
     def read(self, address: int, length: int) -> bytes | None:
@@ -241,11 +236,11 @@ class EmulatedServo:
         spec = self.spec
         end = address + len(data)
         if address < 0 or end > len(self.table) or not data:
-            return _P2_ERR_ACCESS if spec.protocol == 2.0 else _P1_ERR_INSTRUCTION
+            return _wire.P2_ERR_ACCESS if spec.protocol == 2.0 else _wire.P1_ERR_INSTRUCTION
         torque_addr = spec.field("torque_enable").address
         torque_on = bool(self.table[torque_addr])
         if spec.protocol == 2.0 and torque_on and address < spec.eeprom_end:
-            return _P2_ERR_ACCESS
+            return _wire.P2_ERR_ACCESS
         goal = spec.field("goal_position")
         new = bytearray(self.table)
         new[address:end] = data
@@ -254,18 +249,21 @@ class EmulatedServo:
             value = to_signed(value, goal.size) if goal.signed else value
             if spec.protocol == 2.0:
                 lo, hi = self.get("min_position_limit"), self.get("max_position_limit")
-                if self.get("operating_mode") != 4 and not lo <= value <= hi:
-                    return _P2_ERR_DATA_LIMIT
+                if (
+                    self.get("operating_mode") != _wire.X_EXTENDED_POSITION_CODE
+                    and not lo <= value <= hi
+                ):
+                    return _wire.P2_ERR_DATA_LIMIT
             else:
                 lo, hi = self.get("cw_angle_limit"), self.get("ccw_angle_limit")
                 if (lo or hi) and not lo <= value <= hi:
-                    return _P1_ERR_ANGLE
+                    return _wire.P1_ERR_ANGLE
         if spec.protocol == 2.0:
             wd = spec.field("bus_watchdog").address
-            tripped = self.table[wd] == _WATCHDOG_TRIPPED and not (address <= wd < end)
+            tripped = self.table[wd] == _wire.WATCHDOG_TRIPPED and not (address <= wd < end)
             touches_goal = address < 108 and end > 102
             if tripped and touches_goal:
-                return _P2_ERR_DATA_LIMIT
+                return _wire.P2_ERR_DATA_LIMIT
         if self.hardware_error() and new[torque_addr] and not torque_on:
             new[torque_addr] = 0  # a shut-down servo refuses torque until rebooted
         self.table[:] = new
