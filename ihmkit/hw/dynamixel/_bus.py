@@ -418,8 +418,8 @@ class DynamixelBus:
             torque = regs.torque.get(name, False)
             try:
                 regs.write(m, field, units)
+                self.set_torque(True, [name])  # holds here: torque on sets goal = present
                 self.write_goal_positions({name: goal})
-                self.set_torque(True, [name])
                 deadline = self._transport.clock() + self._options.bring_inside_timeout
                 while abs(self.read_positions([name])[name] - goal) > m.spec.rad_per_tick:
                     if self._transport.clock() > deadline:
@@ -463,7 +463,13 @@ class DynamixelBus:
         self._transport.safety_tries = options.safety_tries
 
     def replace_options(self, **changes: Any) -> None:
-        """``bus.options = dataclasses.replace(bus.options, **changes)`` (validated)."""
+        """``bus.options = dataclasses.replace(bus.options, **changes)`` (validated).
+
+        Changing ``tries`` without ``safety_tries`` sets the latter back to its default,
+        twice the new ``tries``.
+        """
+        if "tries" in changes and "safety_tries" not in changes:
+            changes["safety_tries"] = None
         self.options = dataclasses.replace(self._options, **changes)
 
     @property

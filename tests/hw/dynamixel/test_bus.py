@@ -309,3 +309,95 @@ def test_import_ihmkit_does_not_load_sdk():
         "assert 'dynamixel_sdk' not in sys.modules and 'serial' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def _motors_with_limits(protocol, limits):
+    import dataclasses
+
+    _, motors = SETUPS[protocol]
+    return tuple(dataclasses.replace(m, position_limits=limits) for m in motors)
+
+
+@pytest.mark.parametrize("protocol", [2.0, 1.0], ids=["protocol2", "protocol1"])
+def test_servo_outside_its_limits_on_connect_is_refused(clock, protocol):
+    servos, _ = SETUPS[protocol]
+    motors = _motors_with_limits(protocol, (0.3, 0.9))  # the servos power up at 0 / 0.1 rad
+    with DxlEmulator(servos, protocol=protocol, clock=clock) as emu:
+        with pytest.raises(SafetyLimitError) as info:
+            DynamixelBus.open(
+                emu.port, BAUD, motors, protocol=protocol, latency_ms=LATENCY_MS, clock=clock
+            )
+        text = str(info.value)
+        assert "'left'" in text and "outside its position limits" in text
+        assert "BRING_INSIDE" in text
+        for dxl_id in servos:
+            assert emu.register(dxl_id, "torque_enable") == 0  # nothing was torqued on
+        # the port was closed: an exclusive reopen works
+        DynamixelBus.open(
+            emu.port,
+            BAUD,
+            _motors_with_limits(protocol, (-1.0, 1.0)),
+            protocol=protocol,
+            latency_ms=LATENCY_MS,
+        ).close()
+
+
+@pytest.mark.parametrize("protocol", [2.0, 1.0], ids=["protocol2", "protocol1"])
+def test_servo_outside_its_limits_brought_inside_at_a_bounded_speed(clock, protocol):
+    from ihmkit.hw.dynamixel import OutsideLimits
+
+    servos, _ = SETUPS[protocol]
+    motors = _motors_with_limits(protocol, (0.3, 0.9))
+    speed = 0.25
+    with DxlEmulator(servos, protocol=protocol, clock=clock) as emu:
+        t0 = clock()
+        with DynamixelBus.open(
+            emu.port,
+            BAUD,
+            motors,
+            protocol=protocol,
+            latency_ms=LATENCY_MS,
+            clock=clock,
+            sleep=clock.advance,
+            outside_limits=OutsideLimits.BRING_INSIDE,
+            bring_inside_speed=speed,
+        ) as bus:
+            elapsed = clock() - t0
+            got = bus.read_positions()
+            for m in motors:
+                assert got[m.name] == pytest.approx(0.3, abs=m.spec.rad_per_tick)
+                assert emu.register(m.id, "torque_enable") == 0  # back as it was found
+            speed_field = "profile_velocity" if protocol == 2.0 else "moving_speed"
+            assert emu.register(motors[0].id, speed_field) == 0  # restored
+    # the farthest motor travelled 0.3 rad (right: 0.3 - 0.1 offset... at most 0.3 rad):
+    # at 0.25 rad/s that takes 1.2 s, never a jump
+    farthest = max(0.3 - 0.0, 0.3 - SETUPS[protocol][1][1].offset)
+    assert elapsed >= farthest / speed * 0.9
+
+
+@X_ONLY  # Protocol 1.0 models have no current control
+def test_negative_goal_current_refused_outside_current_mode(rig):
+    emu, bus = rig
+    before = emu.packets_received
+    with pytest.raises(SafetyLimitError, match="negative.*limit of the position loop"):
+        bus.write_goal_currents({"left": -0.48})
+    assert emu.packets_received == before
+    bus.write_goal_currents({"left": 0.48})
+    bus.read_positions()
+    assert emu.register(20, "goal_current") == round(0.48 / 2.69e-3)
+    bus.set_operating_mode("left", OperatingMode.CURRENT)
+    bus.write_goal_currents({"left": -0.48})  # a pushing current: signed
+    bus.read_positions()
+    assert emu.register(20, "goal_current") == round(-0.48 / 2.69e-3)
+
+
+@X_ONLY
+def test_mode_change_into_current_based_position_sets_the_current_limit(rig):
+    emu, bus = rig
+    bus.set_operating_mode("left", OperatingMode.CURRENT)
+    bus.set_torque(True, ["left"])
+    bus.write_goal_currents({"left": -0.48})  # pushing
+    bus.set_operating_mode("left", OperatingMode.CURRENT_BASED_POSITION)
+    limit = bus.motors["left"].current_limit
+    assert emu.register(20, "goal_current") == round(limit / 2.69e-3)  # not -0.48 A
+    assert emu.register(20, "torque_enable") == 1

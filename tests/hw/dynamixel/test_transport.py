@@ -9,14 +9,16 @@ from ihmkit.errors import (
     ChecksumError,
     CommTimeoutError,
     CommunicationError,
+    ConfigurationError,
     DisconnectedError,
     PacketError,
 )
-from ihmkit.hw.dynamixel import _port
+from ihmkit.hw.dynamixel import DynamixelBus, _port
 from ihmkit.hw.safety import EndPolicy
 
 from .rigs import (
     TICK,
+    X_MOTORS,
     X_ONLY,
     fault_bound,
     settle,
@@ -164,3 +166,34 @@ def test_fault_under_safe_state_guard_keeps_run_log(rig, tmp_path):
     for dxl_id in emu.ids:
         assert emu.register(dxl_id, "torque_enable") == 0
     assert bus.error_counts["left"] >= bus.tries + 2
+
+
+@X_ONLY
+def test_failed_tries_logged_at_debug_and_reconnect_at_warning(rig, caplog):
+    import logging
+
+    emu, bus = rig
+    caplog.set_level(logging.DEBUG, logger="ihmkit.hw.dynamixel")
+    emu.drop_replies(1)
+    assert set(bus.read_positions(["left"])) == {"left"}
+    tries = [r for r in caplog.records if "try 1 of" in r.getMessage()]
+    assert len(tries) == 1 and tries[0].levelno == logging.DEBUG
+    assert "reading present_position" in tries[0].getMessage()
+    emu.disconnect()
+    with pytest.raises(DisconnectedError):
+        bus.read_positions()
+    bus.reconnect(emu.reconnect())
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING]
+    assert any("reconnected on" in r.getMessage() for r in warnings)
+
+
+def test_reconnect_without_a_known_baud_rate_is_refused():
+    class Handler:  # a port handler that does not say its baud rate
+        port_name = "/dev/ttyFAKE"
+
+        def closePort(self):  # noqa: N802 - SDK name
+            pass
+
+    bus = DynamixelBus(Handler(), X_MOTORS, connect=False)
+    with pytest.raises(ConfigurationError, match="baud rate"):
+        bus.reconnect()  # never a silent default of 57600
