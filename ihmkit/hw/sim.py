@@ -402,10 +402,10 @@ class SimulatedHand:
         """
         clock = clock if clock is not None else SimClock()
         left = left or FakeMotor(
-            "left", 20, min_position=0.0, max_position=math.pi, position=math.radians(110.0)
+            "left", 20, position_limits=(0.0, math.pi), position=math.radians(110.0)
         )
         right = right or FakeMotor(
-            "right", 21, min_position=0.0, max_position=math.pi, position=math.radians(70.0)
+            "right", 21, position_limits=(0.0, math.pi), position=math.radians(70.0)
         )
         bus = FakeServoBus([left, right], seed=seed)
         board = FakeFrictionBoard(clock.sleep, switch_delay=switch_delay)

@@ -43,8 +43,8 @@ class ManualClock:
 def two_servo_bus():
     return FakeServoBus(
         [
-            FakeMotor("left", 20, min_position=-1.0, max_position=2.5),
-            FakeMotor("right", 21, min_position=-1.0, max_position=2.5),
+            FakeMotor("left", 20, position_limits=(-1.0, 2.5)),
+            FakeMotor("right", 21, position_limits=(-1.0, 2.5)),
         ]
     )
 
@@ -61,8 +61,8 @@ def test_fakes_implement_the_protocols():
 
 
 def test_motor_config_is_validated():
-    with pytest.raises(ConfigurationError, match="min_position"):
-        FakeMotor("a", 1, min_position=1.0, max_position=0.0)
+    with pytest.raises(ConfigurationError, match="position_limits"):
+        FakeMotor("a", 1, position_limits=(1.0, 0.0))
     with pytest.raises(ConfigurationError, match="id"):
         FakeMotor("a", 300)
     with pytest.raises(ConfigurationError, match="unique"):
@@ -379,7 +379,7 @@ def test_pose_source_faults():
 
 
 def test_bus_watchdog_stops_a_current_mode_finger_when_the_host_goes_quiet():
-    bus = FakeServoBus([FakeMotor("left", 20, max_position=3.0, bus_watchdog=0.1)])
+    bus = FakeServoBus([FakeMotor("left", 20, position_limits=(-math.pi, 3.0), bus_watchdog=0.1)])
     bus.set_operating_mode("left", OperatingMode.CURRENT)
     bus.write_goal_currents({"left": 0.48})  # 15 % of the current limit, as in a VF slide
     bus.set_torque(True)
@@ -427,3 +427,48 @@ def test_goal_velocity_needs_velocity_mode_as_on_the_real_bus(two_servo_bus):
         two_servo_bus.write_goal_velocities({"left": 0.0})
     two_servo_bus.set_operating_mode("left", OperatingMode.VELOCITY)
     two_servo_bus.write_goal_velocities({"left": 0.0})
+
+
+def test_fake_motor_takes_the_field_names_of_motor_config():
+    import dataclasses
+
+    from ihmkit.hw.dynamixel.control_table import MotorConfig
+
+    fake = {f.name for f in dataclasses.fields(FakeMotor)}
+    real = {f.name for f in dataclasses.fields(MotorConfig)}
+    # the limits are named alike; the model, direction and offset have no fake meaning
+    assert {"name", "id", "position_limits", "current_limit", "velocity_limit"} <= fake & real
+    m = FakeMotor("a", 1, position_limits=(-1.0, 2.0), velocity_limit=2.0, current_limit=1.5)
+    assert (m.position_limits, m.max_velocity, m.current_limit) == ((-1.0, 2.0), 2.0, 1.5)
+
+
+def test_fake_motor_old_field_names_are_deprecated_aliases():
+    with pytest.warns(DeprecationWarning, match="position_limits"):
+        m = FakeMotor("a", 1, min_position=-1.0, max_position=2.0)
+    assert m.position_limits == (-1.0, 2.0)
+    with pytest.warns(DeprecationWarning, match="current_limit"):
+        assert FakeMotor("a", 1, max_current=1.0).current_limit == 1.0
+    with pytest.warns(DeprecationWarning, match="velocity_limit"):
+        assert FakeMotor("a", 1, max_velocity=1.0).velocity_limit == 1.0
+    with pytest.raises(TypeError, match="unexpected"):
+        FakeMotor("a", 1, maximum=1.0)
+
+
+def test_fake_current_based_position_limit_is_a_magnitude_set_on_mode_change():
+    bus = FakeServoBus([FakeMotor("a", 1, position=0.0, current_limit=1.0)])
+    bus.set_operating_mode("a", OperatingMode.CURRENT)
+    bus.write_goal_currents({"a": -0.48})  # pushing: signed in current mode
+    bus.set_torque(True)
+    bus.step(0.05)
+    assert bus.read_velocities()["a"] < 0.0
+    bus.set_operating_mode("a", OperatingMode.CURRENT_BASED_POSITION)
+    assert bus.true_state("a")["goal_current"] == 1.0  # the stated limit, not -0.48 A
+    with pytest.raises(SafetyLimitError, match="negative"):
+        bus.write_goal_currents({"a": -0.48})  # as DynamixelBus: refused, nothing written
+    goal = bus.read_positions()["a"] + 0.3
+    bus.write_goal_positions({"a": goal})
+    for _ in range(40):
+        bus.step(0.01)
+    # the loop closes on its goal (it never runs away from it)
+    assert bus.read_positions()["a"] == pytest.approx(goal, abs=1e-3)
+    assert bus.read_currents()["a"] == pytest.approx(0.0, abs=0.02)

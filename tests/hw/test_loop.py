@@ -235,7 +235,9 @@ def test_slow_tick_is_counted_as_overrun():
 
 def test_unplugged_bus_in_current_mode_is_stopped_by_the_servo_bus_watchdog(tmp_path):
     """The host cannot reach an unplugged bus; the servos' own watchdog makes it safe."""
-    left = FakeMotor("left", 20, max_position=math.pi, position=1.9, bus_watchdog=0.1)
+    left = FakeMotor(
+        "left", 20, position_limits=(-math.pi, math.pi), position=1.9, bus_watchdog=0.1
+    )
     hand = SimulatedHand.vf_hand(left=left)
     hand.bus.set_operating_mode("left", OperatingMode.CURRENT)
     hand.bus.set_torque(True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -25,9 +26,18 @@ _UNGUARDED_MODES = (OperatingMode.VELOCITY, OperatingMode.CURRENT, OperatingMode
 _CURRENT_SPAN = 0.1  # rad of position error at which a position loop saturates its current
 
 
-@dataclass(frozen=True, slots=True)
+_DEPRECATED_FIELDS = {
+    "min_position": "position_limits=(lo, hi)",
+    "max_position": "position_limits=(lo, hi)",
+    "max_velocity": "velocity_limit",
+    "max_current": "current_limit",
+}
+
+
+@dataclass(frozen=True, slots=True, init=False)
 class FakeMotor:
-    """Configuration of one fake servo.
+    """Configuration of one fake servo, with the field names of
+    :class:`~ihmkit.hw.dynamixel.control_table.MotorConfig`.
 
     Parameters
     ----------
@@ -35,12 +45,13 @@ class FakeMotor:
         The motor's name on the bus (``"left"``).
     id : int
         Its bus id (used in error messages).
-    min_position, max_position : float
-        Position limits, rad; goals outside raise :class:`SafetyLimitError`.
-    max_velocity : float
+    position_limits : tuple of float
+        ``(lo, hi)`` position limits, rad; goals outside raise :class:`SafetyLimitError`.
+    velocity_limit : float
         Speed limit, rad/s (XM430-W350 no-load speed is about 4.8 rad/s).
-    max_current : float
-        Current limit, A.
+    current_limit : float
+        Current limit, A; also the current bound of current-based position mode after
+        a mode change into it.
     time_constant : float
         First-order time constant of the position loop, s.
     position : float
@@ -51,43 +62,92 @@ class FakeMotor:
         packet has reached it for this long, so a dead host or an unplugged adapter
         stops the motor. The next write that reaches it re-arms it (a simplification
         of the real reset by writing 0). None: no watchdog.
+    min_position, max_position, max_velocity, max_current : float, optional
+        Deprecated names of ``position_limits``, ``velocity_limit`` and
+        ``current_limit`` (DeprecationWarning); removed in the next release.
     """
 
     name: str
     id: int
-    min_position: float = -math.pi
-    max_position: float = math.pi
-    max_velocity: float = 4.8
-    max_current: float = 3.2
-    time_constant: float = 0.05
-    position: float = 0.0
-    bus_watchdog: float | None = None
+    position_limits: tuple[float, float]
+    velocity_limit: float
+    current_limit: float
+    time_constant: float
+    position: float
+    bus_watchdog: float | None
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ConfigurationError(f"FakeMotor.name must be a non-empty str, got {self.name!r}")
-        if isinstance(self.id, bool) or not isinstance(self.id, int) or not 0 <= self.id <= 252:
-            raise ConfigurationError(f"FakeMotor.id must be an int in [0, 252], got {self.id!r}")
-        for field_name in ("min_position", "max_position", "position"):
-            value = check_scalar(f"FakeMotor.{field_name}", getattr(self, field_name))
-            object.__setattr__(self, field_name, value)
-        for field_name in ("max_velocity", "max_current", "time_constant"):
-            value = check_scalar(
-                f"FakeMotor.{field_name}", getattr(self, field_name), positive=True
+    def __init__(
+        self,
+        name: str,
+        id: int,  # noqa: A002 - the name MotorConfig uses
+        *,
+        position_limits: tuple[float, float] = (-math.pi, math.pi),
+        velocity_limit: float = 4.8,
+        current_limit: float = 3.2,
+        time_constant: float = 0.05,
+        position: float = 0.0,
+        bus_watchdog: float | None = None,
+        **deprecated: float,
+    ) -> None:
+        unknown = sorted(set(deprecated) - set(_DEPRECATED_FIELDS))
+        if unknown:
+            raise TypeError(f"FakeMotor() got unexpected keyword arguments {unknown}")
+        for old in deprecated:
+            warnings.warn(
+                f"FakeMotor({old}=...) is deprecated; pass {_DEPRECATED_FIELDS[old]} "
+                "(the field names of MotorConfig)",
+                DeprecationWarning,
+                stacklevel=2,
             )
-            object.__setattr__(self, field_name, value)
-        if self.bus_watchdog is not None:
-            value = check_scalar("FakeMotor.bus_watchdog", self.bus_watchdog, positive=True)
-            object.__setattr__(self, "bus_watchdog", value)
-        if not self.min_position < self.max_position:
+        if "min_position" in deprecated or "max_position" in deprecated:
+            lo, hi = position_limits
+            position_limits = (
+                deprecated.get("min_position", lo),
+                deprecated.get("max_position", hi),
+            )
+        velocity_limit = deprecated.get("max_velocity", velocity_limit)
+        current_limit = deprecated.get("max_current", current_limit)
+        if not isinstance(name, str) or not name:
+            raise ConfigurationError(f"FakeMotor.name must be a non-empty str, got {name!r}")
+        if isinstance(id, bool) or not isinstance(id, int) or not 0 <= id <= 252:
+            raise ConfigurationError(f"FakeMotor.id must be an int in [0, 252], got {id!r}")
+        limits = position_limits
+        if isinstance(limits, str | bytes) or not isinstance(limits, Sequence) or len(limits) != 2:
             raise ConfigurationError(
-                f"motor {self.name!r}: min_position must be < max_position, "
-                f"got {self.min_position} >= {self.max_position}"
+                f"motor {name!r}: position_limits must be a pair (lo, hi), rad; got {limits!r}"
             )
-        if not self.min_position <= self.position <= self.max_position:
+        lo = check_scalar("FakeMotor.position_limits[0]", limits[0])
+        hi = check_scalar("FakeMotor.position_limits[1]", limits[1])
+        if not lo < hi:
             raise ConfigurationError(
-                f"motor {self.name!r}: initial position {self.position} outside its limits"
+                f"motor {name!r}: position_limits must have lo < hi, got ({lo}, {hi})"
             )
+        position = check_scalar("FakeMotor.position", position)
+        if not lo <= position <= hi:
+            raise ConfigurationError(
+                f"motor {name!r}: initial position {position} outside its limits"
+            )
+        values = {
+            "velocity_limit": velocity_limit,
+            "current_limit": current_limit,
+            "time_constant": time_constant,
+        }
+        for field_name, value in values.items():
+            values[field_name] = check_scalar(f"FakeMotor.{field_name}", value, positive=True)
+        if bus_watchdog is not None:
+            bus_watchdog = check_scalar("FakeMotor.bus_watchdog", bus_watchdog, positive=True)
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "id", id)
+        object.__setattr__(self, "position_limits", (lo, hi))
+        for field_name, value in values.items():
+            object.__setattr__(self, field_name, value)
+        object.__setattr__(self, "position", position)
+        object.__setattr__(self, "bus_watchdog", bus_watchdog)
+
+    @property
+    def max_velocity(self) -> float:
+        """The velocity limit in force, rad/s (as :attr:`MotorConfig.max_velocity`)."""
+        return self.velocity_limit
 
 
 class _Servo:
@@ -115,7 +175,7 @@ class _Servo:
         self.current = 0.0
         self.goal_position = cfg.position
         self.goal_velocity = 0.0
-        self.goal_current = cfg.max_current
+        self.goal_current = cfg.current_limit
         self.mode = OperatingMode.CURRENT_BASED_POSITION
         self.torque = False
         self.error_code = 0
@@ -151,22 +211,26 @@ class _Servo:
             error = target - self.position
             new = target - error * math.exp(-dt / cfg.time_constant)
             move = max(-vmax * dt, min(vmax * dt, new - self.position))
+            # Current-based position: the goal current is the loop's current *limit*, a
+            # magnitude (the bus refuses a negative one; abs() keeps the loop from ever
+            # running away from its goal).
             limit = (
-                self.goal_current
+                abs(self.goal_current)
                 if mode is OperatingMode.CURRENT_BASED_POSITION
-                else (cfg.max_current)
+                else cfg.current_limit
             )
             self.current = limit * max(-1.0, min(1.0, error / _CURRENT_SPAN))
         elif mode is OperatingMode.VELOCITY:
             move = self.goal_velocity * dt
-            self.current = cfg.max_current * self.goal_velocity / vmax
+            self.current = cfg.current_limit * self.goal_velocity / vmax
         elif mode is OperatingMode.CURRENT:
-            move = vmax * (self.goal_current / cfg.max_current) * dt
+            move = vmax * (self.goal_current / cfg.current_limit) * dt
             self.current = self.goal_current
         else:  # PWM: no goal PWM in the interface, so the motor idles
             move = 0.0
             self.current = 0.0
-        new = min(cfg.max_position, max(cfg.min_position, self.position + move))
+        lo, hi = cfg.position_limits
+        new = min(hi, max(lo, self.position + move))
         self.velocity = (new - self.position) / dt
         self.position = new
 
@@ -289,9 +353,7 @@ class FakeServoBus(_Clocked):
 
     def write_goal_positions(self, goals: Mapping[str, float]) -> None:
         """Goal positions, rad; all checked against the limits before any is written."""
-        checked = self._checked_goals(
-            goals, "goal position", lambda c: (c.min_position, c.max_position)
-        )
+        checked = self._checked_goals(goals, "goal position", lambda c: c.position_limits)
         self._begin("write_goal_positions", "write", tuple(checked))
         for n, v in checked.items():
             self._servos[n].goal_position = v
@@ -299,7 +361,7 @@ class FakeServoBus(_Clocked):
     def write_goal_velocities(self, goals: Mapping[str, float]) -> None:
         """Goal velocities, rad/s, within the speed limit (used in velocity mode)."""
         checked = self._checked_goals(
-            goals, "goal velocity", lambda c: (-c.max_velocity, c.max_velocity)
+            goals, "goal velocity", lambda c: (-c.velocity_limit, c.velocity_limit)
         )
         wrong = [n for n in checked if self._servos[n].mode is not OperatingMode.VELOCITY]
         if wrong:  # as DynamixelBus: a goal velocity outside velocity mode is refused
@@ -313,14 +375,27 @@ class FakeServoBus(_Clocked):
     def write_goal_currents(self, goals: Mapping[str, float]) -> None:
         """Goal currents, A, within the current limit (current and current-based modes)."""
         checked = self._checked_goals(
-            goals, "goal current", lambda c: (-c.max_current, c.max_current)
+            goals, "goal current", lambda c: (-c.current_limit, c.current_limit)
         )
+        for n, v in checked.items():
+            mode = self._servos[n].mode
+            if v < 0.0 and mode is not OperatingMode.CURRENT:
+                raise SafetyLimitError(  # as DynamixelBus: a current limit is a magnitude
+                    f"goal current {v!r} for motor {n!r} is negative, but in {mode.value} "
+                    "mode the goal current is the limit of the position loop's current; "
+                    "nothing sent"
+                )
         self._begin("write_goal_currents", "write", tuple(checked))
         for n, v in checked.items():
             self._servos[n].goal_current = v
 
     def set_operating_mode(self, name: str, mode: OperatingMode) -> None:
-        """Switch one servo's mode; entering a position mode resets its goal to here."""
+        """Switch one servo's mode; entering a position mode resets its goal to here.
+
+        Entering current-based position mode sets the goal current to the motor's
+        ``current_limit`` (as :class:`~ihmkit.hw.dynamixel.DynamixelBus` does), so the
+        position loop never inherits a pushing current from current mode.
+        """
         (name,) = self._select([name])
         if not isinstance(mode, OperatingMode):
             raise ConfigurationError(f"mode must be an OperatingMode, got {mode!r}")
@@ -328,6 +403,8 @@ class FakeServoBus(_Clocked):
         servo = self._servos[name]
         if mode is not servo.mode and mode in _POSITION_MODES:
             servo.goal_position = servo.position  # a real mode switch resets the goal
+        if mode is not servo.mode and mode is OperatingMode.CURRENT_BASED_POSITION:
+            servo.goal_current = servo.cfg.current_limit
         servo.mode = mode
 
     def set_torque(self, enabled: bool, names: Sequence[str] | None = None) -> None:
