@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from ihmkit.hw.control_table import MotorConfig
-from ihmkit.hw.dxl_emulator import DxlEmulator, ManualClock
 from ihmkit.hw.dynamixel import DynamixelBus
+from ihmkit.hw.dynamixel.control_table import MotorConfig
+from ihmkit.hw.dynamixel.emulator import DxlEmulator, ManualClock
 
 pytest.importorskip("dynamixel_sdk")
 
