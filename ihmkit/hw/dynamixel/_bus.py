@@ -55,9 +55,8 @@ from ihmkit.errors import (
     SafetyLimitError,
     ServoHardwareError,
 )
-from ihmkit.hw.dynamixel import _goals
+from ihmkit.hw.dynamixel import _goals, _limits
 from ihmkit.hw.dynamixel._options import (
-    _UNSET,
     BusOptions,
     OutsideLimits,
     _check_enum,
@@ -82,7 +81,6 @@ from ihmkit.hw.dynamixel.control_table import (
     current_to_amps,
     decode_error_bits,
     model_by_number,
-    rad_s_to_velocity,
     velocity_to_rad_s,
 )
 from ihmkit.hw.interfaces import Clock, OperatingMode
@@ -92,7 +90,6 @@ from ihmkit.hw.safety._policy import report_failures
 __all__ = ["DynamixelBus"]
 
 _REBOOT_POLL_S = 0.05
-_BRING_INSIDE_POLL_S = 0.02
 
 
 class DynamixelBus:
@@ -125,8 +122,10 @@ class DynamixelBus:
     packet_handler : dynamixel_sdk packet handler, optional
         Default ``dynamixel_sdk.PacketHandler(protocol)``.
     options : BusOptions, optional
-        Tries, watchdog, modes, end policy, ... validated and frozen. Instead of it,
-        the fields of :class:`BusOptions` may be passed as keywords (``tries=5``).
+        Tries, watchdog, modes, end policy, ... validated and frozen.
+    **option_keywords
+        Instead of ``options``, the fields of :class:`BusOptions` as keywords
+        (``tries=5, end_policy=EndPolicy.HOLD``).
     calibration : ihmkit.hw.dynamixel.calibration.Calibration, optional
         Checked on connect (adapter serial number, ids, models) and applied to the
         motor configs (offsets, directions, limits).
@@ -144,9 +143,10 @@ class DynamixelBus:
         really waits when the servos answer in wall time, as the pty emulator does).
     connect : bool
         Ping and configure the motors now (default True).
-    retries, safety_retries : int, optional
-        Deprecated aliases of ``tries`` and ``safety_tries`` (DeprecationWarning);
-        removed in the next release.
+
+    ``retries`` and ``safety_retries`` are deprecated aliases of ``tries`` and
+    ``safety_tries`` (they always counted tries): they warn with DeprecationWarning and
+    will be removed in the next release.
 
     Examples
     --------
@@ -173,41 +173,12 @@ class DynamixelBus:
         clock: Clock = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
         connect: bool = True,
-        tries: int = _UNSET,
-        safety_tries: int | None = _UNSET,
-        watchdog: float = _UNSET,
-        default_mode: OperatingMode | None = _UNSET,
-        end_policy: EndPolicy = _UNSET,
-        park_positions: Mapping[str, float] | None = _UNSET,
-        hold_current: float | None = _UNSET,
-        reboot_timeout: float = _UNSET,
-        reboot_faulted: bool = _UNSET,
-        outside_limits: OutsideLimits = _UNSET,
-        bring_inside_speed: float = _UNSET,
-        bring_inside_timeout: float = _UNSET,
-        retries: int = _UNSET,
-        safety_retries: int | None = _UNSET,
+        **option_keywords: Any,
     ) -> None:
         self._transport: Transport | None = None
         self._port_handler = port_handler
         try:
-            keywords = dict(
-                tries=tries,
-                safety_tries=safety_tries,
-                watchdog=watchdog,
-                default_mode=default_mode,
-                end_policy=end_policy,
-                park_positions=park_positions,
-                hold_current=hold_current,
-                reboot_timeout=reboot_timeout,
-                reboot_faulted=reboot_faulted,
-                outside_limits=outside_limits,
-                bring_inside_speed=bring_inside_speed,
-                bring_inside_timeout=bring_inside_timeout,
-                retries=retries,
-                safety_retries=safety_retries,
-            )
-            opts = options_from_keywords(options, keywords)
+            opts = options_from_keywords(options, option_keywords)
             self._protocol = protocol_for(protocol)
             if packet_handler is None:
                 dynamixel_sdk = require("dynamixel_sdk")
@@ -349,13 +320,18 @@ class DynamixelBus:
             )
         for name in faulted:
             self.reboot(name)
-        outside = self._outside_limits()
+        motors = tuple(self._motors.values())
+        outside = {}
+        if self.default_mode in POSITION_MODES:  # a wheel has no position limits
+            outside = _limits.outside_limits(self._registers, motors)
         if outside and self._options.outside_limits is OutsideLimits.REFUSE:
-            raise SafetyLimitError(self._outside_message(outside))
-        for m in self._motors.values():
+            raise SafetyLimitError(
+                _limits.refusal(self.port_name, self._motors, outside, self._options)
+            )
+        for m in motors:
             self._configure(m)
         if outside:
-            self._bring_inside(outside)
+            _limits.bring_inside(self, self._registers, outside, self._options)
 
     def _configure(self, m: MotorConfig) -> None:
         regs = self._registers
@@ -370,68 +346,6 @@ class DynamixelBus:
         self.set_operating_mode(m.name, self.default_mode)
         if m.spec.has_current:
             regs.write(m, "goal_current", amps_to_current(m.current_limit, m.spec))
-
-    # --- limits on connect ------------------------------------------------------------
-    def _outside_limits(self) -> dict[str, float]:
-        """Motors outside their position limits (position default modes only), rad."""
-        if self.default_mode not in POSITION_MODES:
-            return {}
-        motors = list(self._motors.values())
-        raw = self._registers.read_many(motors, "present_position")
-        out = {}
-        for m in motors:
-            angle = m.ticks_to_joint(raw[m.id])
-            lo, hi = m.position_limits
-            half_tick = 0.5 * m.spec.rad_per_tick
-            if not lo - half_tick <= angle <= hi + half_tick:
-                out[m.name] = angle
-        return out
-
-    def _outside_message(self, outside: Mapping[str, float]) -> str:
-        parts = []
-        for name, angle in outside.items():
-            m = self._motors[name]
-            lo, hi = m.position_limits
-            parts.append(
-                f"motor {name!r} (id {m.id}) is at {angle:.4f} rad, outside its position "
-                f"limits [{lo:.4f}, {hi:.4f}] rad"
-            )
-        speed = self._options.bring_inside_speed
-        return (
-            f"connecting on {self.port_name}: " + "; ".join(parts) + ". Nothing was torqued "
-            "on. Move it inside by hand, fix the limits or the calibration (offset, "
-            "direction), or pass outside_limits=OutsideLimits.BRING_INSIDE to move it to "
-            f"its nearest limit at {speed} rad/s"
-        )
-
-    def _bring_inside(self, outside: Mapping[str, float]) -> None:
-        """Move each motor of ``outside`` to its nearest limit at a bounded speed."""
-        regs = self._registers
-        speed = self._options.bring_inside_speed
-        field = self._protocol.profile_velocity_field
-        for name, angle in outside.items():
-            m = self._motors[name]
-            lo, hi = m.position_limits
-            goal = lo if angle < lo else hi
-            units = max(1, rad_s_to_velocity(min(speed, m.max_velocity), m.spec))
-            before = regs.read(m, field, allow_alert=True)
-            torque = regs.torque.get(name, False)
-            try:
-                regs.write(m, field, units)
-                self.set_torque(True, [name])  # holds here: torque on sets goal = present
-                self.write_goal_positions({name: goal})
-                deadline = self._transport.clock() + self._options.bring_inside_timeout
-                while abs(self.read_positions([name])[name] - goal) > m.spec.rad_per_tick:
-                    if self._transport.clock() > deadline:
-                        raise SafetyLimitError(
-                            f"motor {name!r} (id {m.id}) was not brought inside its limits "
-                            f"within {self._options.bring_inside_timeout} s"
-                        )
-                    self._transport.sleep(_BRING_INSIDE_POLL_S)
-            finally:
-                regs.write(m, field, before)
-                if not torque:
-                    self.set_torque(False, [name])
 
     # --- properties -------------------------------------------------------------------
     @property

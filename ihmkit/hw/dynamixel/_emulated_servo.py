@@ -285,7 +285,7 @@ class EmulatedServo:
         if self.spec.protocol == 2.0:
             self.set("hardware_error_status", bits)
         else:
-            self.p1_error = bits & 0x7F
+            self.p1_error = bits & _wire.P1_ERROR_MASK
         self.table[self.spec.field("torque_enable").address] = 0
         self.vel_rad_s = 0.0
         self._publish()

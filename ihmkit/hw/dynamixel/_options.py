@@ -10,6 +10,7 @@ which is validated against the bus's motors like the first.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import warnings
 from collections.abc import Mapping, Sequence
@@ -162,7 +163,11 @@ def options_from_keywords(
     ``retries`` and ``safety_retries`` are deprecated aliases of ``tries`` and
     ``safety_tries`` (they always counted tries); they warn with DeprecationWarning.
     """
-    given = {k: v for k, v in keywords.items() if v is not _UNSET}
+    given = dict(keywords)
+    known = {f.name for f in dataclasses.fields(BusOptions)} | {"retries", "safety_retries"}
+    unknown = sorted(set(given) - known)
+    if unknown:
+        raise TypeError(f"DynamixelBus() got unexpected keyword arguments {unknown}")
     for old, new in (("retries", "tries"), ("safety_retries", "safety_tries")):
         if old in given:
             warnings.warn(
@@ -183,14 +188,6 @@ def options_from_keywords(
             f"pass options=BusOptions(...) or the keywords {sorted(given)}, not both"
         )
     return options
-
-
-class _Unset:
-    def __repr__(self) -> str:
-        return "<unset>"
-
-
-_UNSET: Any = _Unset()
 
 
 def _check_enum(value: Any, kind: type[enum.Enum], name: str) -> Any:

@@ -401,3 +401,31 @@ def test_mode_change_into_current_based_position_sets_the_current_limit(rig):
     limit = bus.motors["left"].current_limit
     assert emu.register(20, "goal_current") == round(limit / 2.69e-3)  # not -0.48 A
     assert emu.register(20, "torque_enable") == 1
+
+
+def test_old_import_paths_still_work():
+    import importlib
+
+    import ihmkit.hw as hw
+    from ihmkit.hw import dynamixel
+
+    for old, new in [
+        ("ihmkit.hw.control_table", "ihmkit.hw.dynamixel.control_table"),
+        ("ihmkit.hw.dxl_emulator", "ihmkit.hw.dynamixel.emulator"),
+        ("ihmkit.hw.calibration", "ihmkit.hw.dynamixel.calibration"),
+    ]:
+        assert importlib.import_module(old) is importlib.import_module(new)
+    from ihmkit.hw.control_table import MotorConfig as Old
+    from ihmkit.hw.dxl_emulator import DxlEmulator as OldEmulator
+
+    assert Old is hw.MotorConfig is dynamixel.MotorConfig
+    assert OldEmulator is hw.DxlEmulator
+    assert hw.DynamixelBus is dynamixel.DynamixelBus
+    assert hw.load_calibration is dynamixel.calibration.load_calibration
+    for name in ("open_port_handler", "scan", "read_latency_timer_ms", "find_port_by_serial"):
+        assert callable(getattr(dynamixel, name))
+
+
+def test_unknown_bus_keyword_is_a_type_error():
+    with pytest.raises(TypeError, match="retry"):
+        DynamixelBus(None, X_MOTORS, connect=False, retry=3)

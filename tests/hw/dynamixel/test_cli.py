@@ -141,3 +141,11 @@ def test_scan_reports_the_injected_latency_timer():
         )
     assert code == 0 and lines == ["20 XM430-W350"]
     assert any("latency timer is 16 ms" in n for n in notes)
+
+
+def test_scan_waits_through_the_injected_sleep():
+    waits = []
+    with DxlEmulator({1: "RX-28"}, protocol=1.0) as emu:
+        found = dxl.scan(emu.port, 1000000, 1.0, ids=[1, 2], sleep=waits.append)
+    assert found == {1: "RX-28"}
+    assert waits == [0.05]  # the late-reply wait of the per-id sweep, and no other
