@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from ihmkit.hw.interfaces import FrictionBoard, PoseSource, ServoBus
 from ihmkit.hw.loop import run_loop
 from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog, read_run_log
-from ihmkit.hw.sim import SimulatedHand
+from ihmkit.sim import SimulatedHand
 from ihmkit.state import Finger, Friction, FrictionMode
 
 RATE_HZ = 100.0

@@ -14,7 +14,7 @@ name                   module
 ``DxlEmulator``        :mod:`ihmkit.hw.dxl_emulator` (servos on a pty, real packets)
 ``BoardEmulator``      :mod:`ihmkit.hw.board_emulator` (the board firmware on a pty)
 ``Fake*``              :mod:`ihmkit.hw.fakes` (in-memory, with fault injection)
-``SimulatedHand``      :mod:`ihmkit.hw.sim` (fakes + plant + simulated clock)
+``SimulatedHand``      :mod:`ihmkit.sim` (moved there; the old names stay as aliases)
 ``EndPolicy`` ...      :mod:`ihmkit.hw.safety` (end policies, watchdog, run log)
 ``run_loop``           :mod:`ihmkit.hw.loop`
 =====================  ================================================================
@@ -45,8 +45,8 @@ _LAZY = {
     "FakeFrictionBoard": "fakes",
     "FakeGripper": "fakes",
     "FakePoseSource": "fakes",
-    "SimClock": "sim",
-    "SimulatedHand": "sim",
+    "SimClock": "ihmkit.sim",
+    "SimulatedHand": "ihmkit.sim",
     "EndPolicy": "safety",
     "SafeStateGuard": "safety",
     "Watchdog": "safety",
@@ -71,7 +71,8 @@ __all__ = [
 
 def __getattr__(name: str):
     if name in _LAZY:
-        module = importlib.import_module(f"ihmkit.hw.{_LAZY[name]}")
+        where = _LAZY[name]
+        module = importlib.import_module(where if "." in where else f"ihmkit.hw.{where}")
         value = getattr(module, name)
         globals()[name] = value
         return value

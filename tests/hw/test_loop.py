@@ -24,7 +24,7 @@ from ihmkit.hw.fakes import FakeMotor
 from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.hw.loop import LoopResult, run_loop
 from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog, read_run_log
-from ihmkit.hw.sim import SimulatedHand
+from ihmkit.sim import SimulatedHand
 
 RATE = 100.0
 FAULT_AT = 0.503

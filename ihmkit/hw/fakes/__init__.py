@@ -17,7 +17,7 @@ a failed write changes nothing. Once the fault clears the same object works agai
 
 Time: the fakes move only when told to, by :meth:`step` (``dt`` in s) or, when built
 with a ``clock``, lazily up to ``clock()`` at each call. Use one or the other, not both.
-:class:`ihmkit.hw.sim.SimulatedHand` steps them together with a plant.
+:class:`ihmkit.sim.SimulatedHand` steps them together with a plant.
 """
 
 from ihmkit.hw.fakes._board import FakeFrictionBoard, FakeGripper

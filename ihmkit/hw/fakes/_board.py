@@ -18,7 +18,7 @@ class FakeFrictionBoard(_Clocked):
     """An in-memory :class:`~ihmkit.hw.interfaces.FrictionBoard`.
 
     :meth:`set_friction` blocks for ``switch_delay`` through the injected ``sleep``
-    (in simulation, :meth:`ihmkit.hw.sim.SimClock.sleep`, so the world moves meanwhile)
+    (in simulation, :meth:`ihmkit.sim.SimClock.sleep`, so the world moves meanwhile)
     and returns once the surface has switched, as the real board confirms it.
 
     Parameters

@@ -12,7 +12,7 @@ import pytest
 from ihmkit.errors import ConfigurationError, DisconnectedError, StaleFeedbackError
 from ihmkit.hw.fakes import FakeFrictionBoard, FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.hw.interfaces import FrictionBoard, PoseSource, ServoBus
-from ihmkit.hw.sim import ActuatorState, Plant, RigidObjectPlant, SimClock, SimulatedHand
+from ihmkit.sim import ActuatorState, Plant, RigidObjectPlant, SimClock, SimulatedHand
 from ihmkit.state import Finger, Friction, FrictionMode, HandState, Pose2D
 
 
@@ -248,3 +248,13 @@ def test_failing_scheduled_action_still_finishes_the_step():
         hand.step(0.5)
     assert hand.clock() == pytest.approx(0.5)
     assert hand.pose_source.latest().stamp > 0.45  # the camera kept running to 0.5 s
+
+
+def test_the_old_hw_sim_path_is_an_alias_of_ihmkit_sim():
+    import ihmkit.hw as hw
+    import ihmkit.hw.sim as old
+    import ihmkit.sim as new
+
+    for name in ("SimClock", "ActuatorState", "Plant", "RigidObjectPlant", "SimulatedHand"):
+        assert getattr(old, name) is getattr(new, name)
+    assert hw.SimulatedHand is new.SimulatedHand and hw.SimClock is new.SimClock

@@ -1,0 +1,278 @@
+"""Simulated hands: fakes and a plant stepped together in simulated time.
+
+:class:`SimulatedHand` holds a :class:`~ihmkit.hw.fakes.FakeServoBus`, an optional
+friction board, gripper and pose source, a plant and a :class:`~ihmkit.sim.SimClock`.
+Whenever the clock advances - by :meth:`SimulatedHand.step`, by a controller's
+``sleep``, or while the friction board waits for a surface - the fakes and the plant
+are integrated over the elapsed time in substeps, and the pose source receives camera
+frames at its rate. A controller handed ``hand.bus``, ``hand.friction_board``,
+``hand.pose_source``, ``hand.clock`` and ``hand.clock.sleep`` cannot tell it from
+hardware, and it runs as fast as Python allows.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+from ihmkit._validation import check_scalar
+from ihmkit.errors import ConfigurationError, StaleFeedbackError
+from ihmkit.hw.fakes import FakeFrictionBoard, FakeGripper, FakeMotor, FakePoseSource, FakeServoBus
+from ihmkit.sim._clock import SimClock
+from ihmkit.sim._plant import ActuatorState, Plant
+from ihmkit.sim.plants._rigid import RigidObjectPlant
+from ihmkit.state import Finger, FrictionMode, HandState, Pose2D
+
+__all__ = ["SimulatedHand"]
+
+
+@dataclass(order=True)
+class _Event:
+    time: float
+    order: int
+    action: Callable[[], None] = field(compare=False)
+
+
+class SimulatedHand:
+    """Fakes and a plant stepped together in simulated time.
+
+    Parameters
+    ----------
+    bus : FakeServoBus
+        The servos; built without a clock (the hand steps it).
+    clock : SimClock, optional
+        The simulated clock; a new one at 0 s by default.
+    plant : Plant, optional
+        The object's physics; without one the hand has no object.
+    friction_board : FakeFrictionBoard, optional
+        A VF hand's surfaces; build it with ``sleep=clock.sleep``.
+    gripper : FakeGripper, optional
+        A parallel gripper; built without a clock.
+    pose_source : FakePoseSource, optional
+        Receives the plant's pose every ``pose_period`` (a camera); build it with
+        ``clock``.
+    max_substep : float
+        Longest integration step, s.
+    pose_period : float or None
+        Camera frame period, s (30 fps by default); None pushes a pose every substep.
+    """
+
+    def __init__(
+        self,
+        bus: FakeServoBus,
+        *,
+        clock: SimClock | None = None,
+        plant: Plant | None = None,
+        friction_board: FakeFrictionBoard | None = None,
+        gripper: FakeGripper | None = None,
+        pose_source: FakePoseSource | None = None,
+        max_substep: float = 0.002,
+        pose_period: float | None = 1.0 / 30.0,
+    ) -> None:
+        if not isinstance(bus, FakeServoBus):
+            raise ConfigurationError(f"bus must be a FakeServoBus, got {bus!r}")
+        for name, dev in (("bus", bus), ("gripper", gripper)):
+            if dev is not None and dev.clock is not None:
+                raise ConfigurationError(
+                    f"the {name} must be built without a clock: the hand steps it"
+                )
+        if plant is not None and not isinstance(plant, Plant):
+            raise ConfigurationError(f"plant must implement Plant, got {plant!r}")
+        if pose_source is not None and plant is None:
+            raise ConfigurationError("a pose source needs a plant to observe")
+        self.clock = clock if clock is not None else SimClock()
+        if pose_source is not None and pose_source.clock is not self.clock:
+            raise ConfigurationError("build the pose source with the hand's SimClock")
+        if friction_board is not None and friction_board.sleep != self.clock.sleep:
+            raise ConfigurationError("build the friction board with sleep=clock.sleep")
+        self.bus = bus
+        self.plant = plant
+        self.friction_board = friction_board
+        self.gripper = gripper
+        self.pose_source = pose_source
+        self.max_substep = check_scalar("max_substep", max_substep, positive=True)
+        self.pose_period = (
+            None if pose_period is None else check_scalar("pose_period", pose_period, positive=True)
+        )
+        self._events: list[_Event] = []
+        self._order = itertools.count()
+        self._next_frame = self.clock()
+        if self.plant is not None:
+            self._step_plant(0.0, self.clock())
+        self._frame(self.clock())
+        self.clock.subscribe(self._integrate)
+
+    # ---- time -----------------------------------------------------------------------
+    def step(self, dt: float) -> None:
+        """Advance the whole simulation by ``dt`` seconds."""
+        self.clock.advance(dt)
+
+    def run_for(self, duration: float) -> None:
+        """Advance by ``duration`` seconds (the same as :meth:`step`)."""
+        self.clock.advance(duration)
+
+    def at(self, time: float, action: Callable[[], None]) -> None:
+        """Call ``action()`` once when simulated time reaches ``time`` (fault scripts).
+
+        An action that raises does not stop the integration; its error is raised from
+        the clock advance that ran it, once the world has caught up with the clock.
+        """
+        time = check_scalar("time", time)
+        heapq.heappush(self._events, _Event(time, next(self._order), action))
+
+    def _integrate(self, t0: float, t1: float) -> None:
+        n = max(1, math.ceil((t1 - t0) / self.max_substep - 1e-9))
+        h = (t1 - t0) / n
+        t = t0
+        failed: BaseException | None = None
+        for _ in range(n):
+            t += h
+            self.bus.step(h)
+            if self.gripper is not None:
+                self.gripper.step(h)
+            if self.plant is not None:
+                self._step_plant(h, t)
+            self._frame(t)
+            while self._events and self._events[0].time <= t:
+                try:
+                    heapq.heappop(self._events).action()
+                except Exception as err:  # finish the step so the world matches the clock
+                    failed = failed or err
+        if failed is not None:
+            raise failed
+
+    def _frame(self, t: float) -> None:
+        if self.pose_source is None or self.plant is None:
+            return
+        if self.pose_period is None:
+            self.pose_source.push(self.plant.object_pose, stamp=t)
+            return
+        if t + 1e-12 >= self._next_frame:
+            self.pose_source.push(self.plant.object_pose, stamp=t)
+            while self._next_frame <= t + 1e-12:
+                self._next_frame += self.pose_period
+
+    def actuators(self, time: float | None = None) -> ActuatorState:
+        """Ground-truth actuator state (what the plant sees), bypassing faults."""
+        states = {n: self.bus.true_state(n) for n in self.bus.motor_names}
+        friction = None
+        if self.friction_board is not None:
+            f = self.friction_board.true_friction()
+            friction = FrictionMode(f[Finger.LEFT], f[Finger.RIGHT])
+        return ActuatorState(
+            time=self.clock() if time is None else time,
+            positions=MappingProxyType({n: s["position"] for n, s in states.items()}),
+            velocities=MappingProxyType({n: s["velocity"] for n, s in states.items()}),
+            currents=MappingProxyType({n: s["current"] for n, s in states.items()}),
+            torque=MappingProxyType({n: s["torque"] for n, s in states.items()}),
+            friction=friction,
+            separation=None if self.gripper is None else self.gripper.true_separation,
+        )
+
+    def _step_plant(self, dt: float, t: float) -> None:
+        assert self.plant is not None
+        imposed = self.plant.step(dt, self.actuators(t))
+        if imposed:
+            self.bus.set_present_positions(imposed)
+
+    # ---- what a controller sees -----------------------------------------------------
+    def hand_state(
+        self, *, max_pose_age: float | None = None, require_pose: bool = True
+    ) -> HandState:
+        """Read the hand through its interfaces (faults apply) as a :class:`HandState`.
+
+        Parameters
+        ----------
+        max_pose_age : float, optional
+            Staleness bound for the pose, s.
+        require_pose : bool
+            When False a stale or missing pose gives ``object_pose=None`` instead of
+            raising :class:`~ihmkit.errors.StaleFeedbackError`.
+        """
+        names = self.bus.motor_names
+        positions = self.bus.read_positions(names)
+        velocities = self.bus.read_velocities(names)
+        friction = None
+        if self.friction_board is not None:
+            f = self.friction_board.read_friction()
+            friction = FrictionMode(f[Finger.LEFT], f[Finger.RIGHT])
+        pose = None
+        if self.pose_source is not None:
+            try:
+                pose = self.pose_source.latest(max_pose_age).pose
+            except StaleFeedbackError:
+                if require_pose:
+                    raise
+        return HandState(
+            time=self.clock(),
+            positions=[positions[n] for n in names],
+            velocities=[velocities[n] for n in names],
+            object_pose=pose,
+            friction=friction,
+            names=names,
+        )
+
+    def close(self) -> None:
+        """Close every device of the hand (idempotent)."""
+        for device in (self.pose_source, self.gripper, self.friction_board, self.bus):
+            if device is not None:
+                device.close()
+
+    @property
+    def true_pose(self) -> Pose2D:
+        """The plant's object pose (ground truth)."""
+        if self.plant is None:
+            raise ConfigurationError("this simulated hand has no plant")
+        return self.plant.object_pose
+
+    # ---- assembly ---------------------------------------------------------------------
+    @classmethod
+    def vf_hand(
+        cls,
+        plant: Plant | None = None,
+        *,
+        clock: SimClock | None = None,
+        seed: int | None = None,
+        pose_noise=(0.0, 0.0, 0.0),
+        switch_delay: float = 0.5,
+        left: FakeMotor | None = None,
+        right: FakeMotor | None = None,
+        **kwargs,
+    ) -> SimulatedHand:
+        """A simulated VF hand: servos ``left`` (id 20) and ``right`` (id 21), a friction
+        board and a camera pose source.
+
+        Without a plant the object is a :class:`RigidObjectPlant` that sits between the
+        fingertips. ``kwargs`` go to the constructor.
+        """
+        clock = clock if clock is not None else SimClock()
+        left = left or FakeMotor(
+            "left", 20, min_position=0.0, max_position=math.pi, position=math.radians(110.0)
+        )
+        right = right or FakeMotor(
+            "right", 21, min_position=0.0, max_position=math.pi, position=math.radians(70.0)
+        )
+        bus = FakeServoBus([left, right], seed=seed)
+        board = FakeFrictionBoard(clock.sleep, switch_delay=switch_delay)
+        source = FakePoseSource(clock, noise=pose_noise, seed=seed)
+        if plant is None:
+            plant = RigidObjectPlant(_between_fingertips(left.name, right.name))
+        return cls(
+            bus, clock=clock, plant=plant, friction_board=board, pose_source=source, **kwargs
+        )
+
+
+def _between_fingertips(left: str, right: str, palm: float = 0.05, length: float = 0.1):
+    """Pose of an object midway between two fingertips of a two-finger hand, m."""
+
+    def pose_of(act: ActuatorState) -> Pose2D:
+        ql, qr = act.positions[left], act.positions[right]
+        lx, ly = length * math.cos(ql), length * math.sin(ql)
+        rx, ry = palm + length * math.cos(qr), length * math.sin(qr)
+        return Pose2D(0.5 * (lx + rx), 0.5 * (ly + ry), math.atan2(ry - ly, rx - lx))
+
+    return pose_of
