@@ -1,4 +1,4 @@
-"""The ``ihmkit`` command line: ``ihmkit demo``, ``ihmkit plan``, ``ihmkit hw ...``."""
+"""The ``ihmkit`` command line: ``demo``, ``plan``, ``experiment ...`` and ``hw ...``."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 __all__ = ["main", "build_parser"]
 
 # Each subcommand module registers itself with ``register(subparsers)``.
-_REGISTRARS: list[str] = ["ihmkit._cli_plan", "ihmkit.hw._cli"]
+_REGISTRARS: list[str] = ["ihmkit._cli_plan", "ihmkit._cli_experiment", "ihmkit.hw._cli"]
 
 
 def build_parser() -> argparse.ArgumentParser:

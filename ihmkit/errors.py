@@ -22,6 +22,7 @@ __all__ = [
     "HardwareFault",
     "ServoHardwareError",
     "StaleFeedbackError",
+    "GraspLostError",
     "SafetyLimitError",
     "MissingDependencyError",
 ]
@@ -96,6 +97,13 @@ class ServoHardwareError(HardwareFault):
 
 class StaleFeedbackError(HardwareFault):
     """Feedback (a pose, a position) is older than the watchdog allows."""
+
+
+class GraspLostError(HardwareFault):
+    """The object left the grasp (it would leave the fingers, drop, or pass a finger's
+    limit). A simulated plant raises it from the step that would lose the object, so the
+    simulation never continues from an impossible state; a controller raises it when its
+    measurements show the loss on a real hand."""
 
 
 class SafetyLimitError(ConfigurationError):
