@@ -15,7 +15,7 @@ name                   module
 ``DxlEmulator``        :mod:`ihmkit.hw.dynamixel.emulator` (servos on a pty, real packets)
 ``BoardEmulator``      :mod:`ihmkit.hw.board_emulator` (the board firmware on a pty)
 ``Fake*``              :mod:`ihmkit.hw.fakes` (in-memory, with fault injection)
-``SimulatedHand``      :mod:`ihmkit.hw.sim` (fakes + plant + simulated clock)
+``SimulatedHand``      :mod:`ihmkit.sim` (moved there; the old names stay as aliases)
 ``EndPolicy`` ...      :mod:`ihmkit.hw.safety` (end policies, watchdog, run log)
 ``run_loop``           :mod:`ihmkit.hw.loop`
 =====================  ================================================================
@@ -36,27 +36,27 @@ from ihmkit.hw.interfaces import (
 _LAZY = {
     "DynamixelBus": "dynamixel",
     "BusOptions": "dynamixel",
-    "MotorConfig": "dynamixel.control_table",
+    "MotorConfig": "ihmkit.hw.dynamixel.control_table",
     "SerialBoard": "board",
     "ArucoPoseSource": "camera",
     "ArucoSetup": "camera",
     "CameraIntrinsics": "camera",
-    "DxlEmulator": "dynamixel.emulator",
+    "DxlEmulator": "ihmkit.hw.dynamixel.emulator",
     "BoardEmulator": "board_emulator",
     "FakeServoBus": "fakes",
     "FakeFrictionBoard": "fakes",
     "FakeGripper": "fakes",
     "FakePoseSource": "fakes",
-    "SimClock": "sim",
-    "SimulatedHand": "sim",
+    "SimClock": "ihmkit.sim",
+    "SimulatedHand": "ihmkit.sim",
     "EndPolicy": "safety",
     "SafeStateGuard": "safety",
     "Watchdog": "safety",
     "RunLog": "safety",
     "read_run_log": "safety",
     "run_loop": "loop",
-    "load_calibration": "dynamixel.calibration",
-    "save_calibration": "dynamixel.calibration",
+    "load_calibration": "ihmkit.hw.dynamixel.calibration",
+    "save_calibration": "ihmkit.hw.dynamixel.calibration",
 }
 
 __all__ = [
@@ -73,7 +73,8 @@ __all__ = [
 
 def __getattr__(name: str):
     if name in _LAZY:
-        module = importlib.import_module(f"ihmkit.hw.{_LAZY[name]}")
+        where = _LAZY[name]
+        module = importlib.import_module(where if "." in where else f"ihmkit.hw.{where}")
         value = getattr(module, name)
         globals()[name] = value
         return value
