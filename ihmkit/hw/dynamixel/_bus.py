@@ -277,8 +277,10 @@ class DynamixelBus:
 
     def _check_default_mode(self, options: BusOptions) -> None:
         mode = options.default_mode
-        if mode is not None and self._protocol.version == 1.0 and mode not in self._protocol.modes:
-            raise ConfigurationError(f"default_mode: Protocol 1.0 servos have no {mode.value} mode")
+        if mode is not None and mode not in self._protocol.modes:
+            raise ConfigurationError(
+                f"default_mode: Protocol {self.protocol} servos have no {mode.value} mode"
+            )
 
     def connect(self) -> None:
         """Check every motor answers with its model and is inside its limits, then
@@ -764,7 +766,7 @@ class DynamixelBus:
         """Apply the end policy motor by motor; return the motors it could not treat."""
         from ihmkit.hw.safety import apply_end_policy
 
-        hold = self.hold_current if self._protocol.version == 2.0 else None
+        hold = self.hold_current if self._protocol.has_current_control else None
         return apply_end_policy(
             self,
             self.end_policy,

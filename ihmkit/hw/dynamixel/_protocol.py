@@ -67,6 +67,8 @@ class Protocol2:
     )
     error_bit_names: Mapping[int, str] = X_HARDWARE_ERROR_BITS
     default_mode = OperatingMode.CURRENT_BASED_POSITION
+    modes = tuple(X_OPERATING_MODES)
+    has_current_control = True
     has_reboot = True
     has_watchdog = True
     has_sync_read = True
@@ -168,6 +170,7 @@ class Protocol1:
     )
     error_bit_names: Mapping[int, str] = P1_ERROR_BITS
     default_mode = OperatingMode.POSITION
+    has_current_control = False
     has_reboot = False
     has_watchdog = False
     has_sync_read = False

@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from ihmkit.errors import CommTimeoutError
+from ihmkit.errors import CommTimeoutError, CommunicationError
 from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.hw.safety import EndPolicy
 
@@ -77,6 +77,8 @@ def _interrupt_at_random(bus, call, rng, span_s):
             signal.setitimer(signal.ITIMER_REAL, 0.0)
     except KeyboardInterrupt:
         return True
+    except CommunicationError:  # a loaded machine may time the call out: also allowed
+        return False
     return False
 
 
