@@ -56,10 +56,11 @@ from ihmkit.errors import (
     ServoHardwareError,
 )
 from ihmkit.hw.dynamixel import _goals, _limits
+from ihmkit.hw.dynamixel._modes import Modes
 from ihmkit.hw.dynamixel._options import (
     BusOptions,
     OutsideLimits,
-    _check_enum,
+    check_motors,
     options_from_keywords,
 )
 from ihmkit.hw.dynamixel._port import (
@@ -148,6 +149,21 @@ class DynamixelBus:
     ``safety_tries`` (they always counted tries): they warn with DeprecationWarning and
     will be removed in the next release.
 
+    Notes
+    -----
+    After any failed try or exception inside a transaction (``KeyboardInterrupt``
+    included) the next transaction first waits one reply window (twice the latency
+    allowance, the return delay and the longest status packet: about 70 ms at the
+    default 16 ms allowance, through ``sleep``) and flushes the input, so it never
+    takes the late reply of the earlier request as its own; a call that succeeds costs
+    nothing extra. Dynamixel packets carry no sequence number, so a reply later than
+    every try *and* that window (a servo whose Return Delay Time was raised, an adapter
+    buffering beyond its latency timer) can still be taken by the next call of the same
+    length. Keep the Return Delay Time low (``write_eeprom(name, "return_delay_time",
+    0)``), keep ``latency_ms`` at least the adapter's latency timer (the default), and
+    after a fault read back what matters (``read_positions()``) before commanding from
+    it; the end policies do.
+
     Examples
     --------
     >>> motors = [MotorConfig("left", 20, "XM430-W350", position_limits=(-1.0, 1.0)),
@@ -184,21 +200,9 @@ class DynamixelBus:
                 dynamixel_sdk = require("dynamixel_sdk")
 
                 packet_handler = dynamixel_sdk.PacketHandler(self._protocol.version)
-            motors = tuple(motors)
-            if not motors:
-                raise ConfigurationError("a DynamixelBus needs at least one motor")
             if calibration is not None:
-                motors = calibration.apply(motors, adapter_serial=adapter_serial)
-            names = [m.name for m in motors]
-            ids = [m.id for m in motors]
-            if len(set(names)) != len(names) or len(set(ids)) != len(ids):
-                raise ConfigurationError(f"motor names and ids must be unique: {names}, {ids}")
-            for m in motors:
-                if m.spec.protocol != self._protocol.version:
-                    raise ConfigurationError(
-                        f"motor {m.name!r}: {m.model} speaks protocol {m.spec.protocol}, "
-                        f"the bus {self._protocol.version}"
-                    )
+                motors = calibration.apply(tuple(motors), adapter_serial=adapter_serial)
+            motors = check_motors(motors, self._protocol.version)
             self._motors: dict[str, MotorConfig] = {m.name: m for m in motors}
             self._options = opts.check_for(motors)
             self._check_default_mode(self._options)
@@ -214,7 +218,7 @@ class DynamixelBus:
             self.adapter_serial = adapter_serial
             self._list_ports = list_ports
             self._latency_reader = latency_reader
-            self._modes: dict[str, OperatingMode] = {}
+            self._modes = Modes(self._registers, self._protocol)
             self.found_models: dict[int, str | None] = {}
             if connect:
                 self.connect()
@@ -525,7 +529,9 @@ class DynamixelBus:
             A motor has no current control (Protocol 1.0 models).
         """
         checked = _goals.checked_goals(goals, "current", self._motor)
-        self._registers.write_many("goal_current", _goals.current_units(checked, self._modes))
+        self._registers.write_many(
+            "goal_current", _goals.current_units(checked, self._modes.current)
+        )
 
     def write_goal_velocities(self, goals: Mapping[str, float]) -> None:
         """Command joint velocities, rad/s, of motors in ``VELOCITY`` mode (wheel mode on
@@ -539,7 +545,7 @@ class DynamixelBus:
             A motor is not in ``VELOCITY`` mode (nothing is sent).
         """
         checked = _goals.checked_goals(goals, "velocity", self._motor)
-        units = _goals.velocity_units(checked, self._modes)
+        units = _goals.velocity_units(checked, self._modes.current)
         encode = self._protocol.encode_velocity
         self._registers.write_many(
             self._protocol.velocity_field, {m: encode(u) for m, u in units.items()}
@@ -578,12 +584,7 @@ class DynamixelBus:
     # --- modes and EEPROM -------------------------------------------------------------
     def mode(self, name: str) -> OperatingMode:
         """The operating mode this bus last set on motor ``name``."""
-        m = self._motor(name)
-        if m.name not in self._modes:
-            raise ConfigurationError(
-                f"motor {name!r} has no mode set (not connected, or its last mode change failed)"
-            )
-        return self._modes[m.name]
+        return self._modes.of(self._motor(name))
 
     def set_operating_mode(self, name: str, mode: OperatingMode, *, force: bool = False) -> None:
         """Set a motor's mode (torque off while the EEPROM changes, then restored).
@@ -599,16 +600,8 @@ class DynamixelBus:
         current-based position mode also sets the goal current to the motor's
         ``current_limit``, never the last goal of current mode.
         """
-        m = self._motor(name)
-        mode = _check_enum(mode, OperatingMode, "mode")
-        if not force and self._modes.get(m.name) is mode:
-            return
-        try:
-            self._protocol.set_mode(self._registers, m, mode, self._options.watchdog_units)
-        except BaseException:
-            self._modes.pop(m.name, None)  # half changed: its mode is unknown now
-            raise
-        self._modes[m.name] = mode
+        watchdog = self._options.watchdog_units
+        self._modes.set(self._motor(name), mode, watchdog=watchdog, force=force)
 
     def write_eeprom(self, name: str, field: str, value: int) -> None:
         """Write an EEPROM field with torque off, confirm it by reading back, then
@@ -625,14 +618,7 @@ class DynamixelBus:
         ServoHardwareError
             The value read back differs from the one written.
         """
-        m = self._motor(name)
-        fld = m.spec.field(field)
-        if fld.address >= m.spec.eeprom_end:
-            raise ConfigurationError(f"{field} is not an EEPROM field of the {m.model}")
-        regs = self._registers
-        value = regs.checked_value(m, field, value)
-        with regs.torque_released(m):
-            regs.write_confirmed(m, field, value)
+        self._modes.write_eeprom(self._motor(name), field, value)
 
     # --- faults and recovery ----------------------------------------------------------
     def read_hardware_errors(
@@ -673,7 +659,7 @@ class DynamixelBus:
                 if clock() >= deadline:
                     raise
                 sleep(_REBOOT_POLL_S)
-        mode = self._modes.pop(m.name, self.default_mode)
+        mode = self._modes.forget(m.name) or self.default_mode
         torque = regs.torque.get(m.name, False)
         regs.torque[m.name] = False
         self.set_operating_mode(m.name, mode, force=True)
@@ -701,7 +687,7 @@ class DynamixelBus:
             if not self._protocol.has_watchdog:
                 continue
             self._registers.write(m, "bus_watchdog", 0)
-            if self._modes.get(m.name) in WATCHDOG_MODES:
+            if self._modes.current.get(m.name) in WATCHDOG_MODES:
                 self._registers.write(m, "bus_watchdog", self._options.watchdog_units)
 
     def read_register(self, name: str, field: str) -> int:
@@ -751,8 +737,7 @@ class DynamixelBus:
             path, baud, latency_ms=latency, latency_reader=self._latency_reader
         )
         transport.replace_port(handler)
-        modes = dict(self._modes)
-        self._modes.clear()
+        modes = self._modes.forget_all()
         try:
             self.connect()
             for name, mode in modes.items():

@@ -25,7 +25,7 @@ from ihmkit.hw.dynamixel.control_table import MotorConfig
 from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.hw.safety import EndPolicy
 
-__all__ = ["BusOptions", "OutsideLimits"]
+__all__ = ["BusOptions", "OutsideLimits", "check_motors"]
 
 
 class OutsideLimits(enum.Enum):
@@ -153,6 +153,23 @@ class BusOptions:
         if unknown:
             raise ConfigurationError(f"park positions for unknown motors {unknown}")
         return self
+
+
+def check_motors(motors: Sequence[MotorConfig], protocol: float) -> tuple[MotorConfig, ...]:
+    """``motors`` as a tuple: at least one, unique names and ids, all on ``protocol``."""
+    motors = tuple(motors)
+    if not motors:
+        raise ConfigurationError("a DynamixelBus needs at least one motor")
+    names = [m.name for m in motors]
+    ids = [m.id for m in motors]
+    if len(set(names)) != len(names) or len(set(ids)) != len(ids):
+        raise ConfigurationError(f"motor names and ids must be unique: {names}, {ids}")
+    for m in motors:
+        if m.spec.protocol != protocol:
+            raise ConfigurationError(
+                f"motor {m.name!r}: {m.model} speaks protocol {m.spec.protocol}, the bus {protocol}"
+            )
+    return motors
 
 
 def options_from_keywords(
