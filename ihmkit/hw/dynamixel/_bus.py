@@ -153,8 +153,8 @@ class DynamixelBus:
     -----
     After any failed try or exception inside a transaction (``KeyboardInterrupt``
     included) the next transaction first waits one reply window (twice the latency
-    allowance, the return delay and the longest status packet: about 70 ms at the
-    default 16 ms allowance, through ``sleep``) and flushes the input, so it never
+    allowance, the return delay and the longest status packet: about 40 ms at 57600
+    baud with the SDK's 16 ms allowance, through ``sleep``) and flushes the input, so it never
     takes the late reply of the earlier request as its own; a call that succeeds costs
     nothing extra. Dynamixel packets carry no sequence number, so a reply later than
     every try *and* that window (a servo whose Return Delay Time was raised, an adapter
