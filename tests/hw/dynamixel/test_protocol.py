@@ -7,6 +7,7 @@ import math
 import pytest
 
 from ihmkit.errors import (
+    ChecksumError,
     CommTimeoutError,
     ConfigurationError,
     ServoHardwareError,
@@ -276,3 +277,49 @@ def test_works_with_pre_3_8_sdk_signatures(clock):
         handler = dxl.open_port_handler(emu.port, BAUD, latency_ms=LATENCY_MS)
         with DynamixelBus(handler, X_MOTORS, packet_handler=OldProtocol2()) as bus:
             assert bus.read_positions() == pytest.approx({"left": 0.0, "right": 0.1})
+
+
+@pytest.mark.parametrize("params", [b"", b"\x01\x02\x03\x04", b"\xff\xff\xfd\x00"])
+def test_status_fields_read_the_named_offsets(params):
+    from ihmkit.hw.dynamixel import Protocol1, Protocol2
+
+    import dynamixel_sdk as sdk
+
+    # alert bit, no instruction error; the SDK hands packets over unstuffed
+    p2 = sdk.Protocol2PacketHandler().removeStuffing(list(DxlEmulator._p2_packet(21, 0x80, params)))
+    assert Protocol2.status_fields(p2) == (21, len(params), 0x80)
+    assert Protocol2.alert(0x80) and not Protocol2.alert(0x06)
+    p1 = DxlEmulator._p1_packet(2, 0x20, params)  # overload bit
+    assert Protocol1.status_fields(p1) == (2, len(params), 0x20)
+    assert Protocol1.alert(0x20) and not Protocol1.alert(0x10)  # 0x10: our checksum
+
+
+def test_error_bytes_become_typed_failures():
+    from ihmkit.hw.dynamixel import Protocol1, Protocol2
+    from ihmkit.hw.dynamixel._port import _Failure
+
+    Protocol2.check_error_byte(0x80, 20)  # an alert alone is the caller's business
+    with pytest.raises(_Failure) as crc:
+        Protocol2.check_error_byte(0x03, 20)
+    assert crc.value.kind is ChecksumError and crc.value.retry
+    with pytest.raises(_Failure) as refused:
+        Protocol2.check_error_byte(0x86, 20)  # alert + data limit error
+    assert refused.value.kind is ServoHardwareError and not refused.value.retry
+    assert refused.value.code == 6 and "data limit" in refused.value.detail
+    Protocol1.check_error_byte(0x20, 1)  # overload: an alert, not an instruction error
+    with pytest.raises(_Failure) as checksum:
+        Protocol1.check_error_byte(0x10, 1)
+    assert checksum.value.kind is ChecksumError
+
+
+def test_protocol_objects_say_what_the_version_has():
+    from ihmkit.hw.dynamixel import Protocol1, Protocol2, protocol_for
+
+    assert isinstance(protocol_for(2), Protocol2) and isinstance(protocol_for(1.0), Protocol1)
+    with pytest.raises(ConfigurationError, match="1.0 or 2.0"):
+        protocol_for(3.0)
+    assert Protocol2.has_reboot and Protocol2.has_watchdog and Protocol2.has_current_control
+    assert not (Protocol1.has_reboot or Protocol1.has_watchdog or Protocol1.has_current_control)
+    assert OperatingMode.CURRENT not in Protocol1.modes
+    assert Protocol1.decode_velocity(Protocol1.encode_velocity(-5)) == -5
+    assert Protocol1.encode_velocity(-5000) == 1023 | 0x400  # clipped to the 10-bit magnitude

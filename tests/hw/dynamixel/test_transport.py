@@ -12,6 +12,7 @@ from ihmkit.errors import (
     ConfigurationError,
     DisconnectedError,
     PacketError,
+    ServoHardwareError,
 )
 from ihmkit.hw.dynamixel import DynamixelBus, _port
 from ihmkit.hw.safety import EndPolicy
@@ -197,3 +198,93 @@ def test_reconnect_without_a_known_baud_rate_is_refused():
     bus = DynamixelBus(Handler(), X_MOTORS, connect=False)
     with pytest.raises(ConfigurationError, match="baud rate"):
         bus.reconnect()  # never a silent default of 57600
+
+
+class _RecordingPort:
+    """A stand-in SDK port handler: records flushes, keeps the busy flag."""
+
+    port_name = "/dev/ttyTEST"
+    latency_ms = 4.0
+    tx_time_per_byte = 0.01
+    baudrate = 1_000_000
+
+    def __init__(self):
+        self.is_using = False
+        self.flushes = 0
+        self.closed = False
+
+    def clearPort(self):  # noqa: N802 - SDK name
+        self.flushes += 1
+
+    def closePort(self):  # noqa: N802 - SDK name
+        self.closed = True
+
+
+def _transport(waits):
+    from ihmkit.hw.dynamixel import Transport
+
+    port = _RecordingPort()
+    return port, Transport(port, {20: "left"}, tries=3, safety_tries=6, sleep=waits.append)
+
+
+def test_transport_interrupt_marks_the_wire_dirty_and_the_next_call_resyncs():
+    waits = []
+    port, transport = _transport(waits)
+
+    def interrupted():
+        port.is_using = True
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        transport.run("reading", (20,), interrupted, 3)
+    assert port.is_using is False and transport.dirty and port.flushes == 1
+    assert transport.run("reading", (20,), lambda: 42, 3) == 42
+    assert transport.resyncs == 1 and port.flushes == 2 and not transport.dirty
+    assert waits == [pytest.approx((2 * 4.0 + 0.5 + 0.01 * 30 + 2.0) / 1000)]
+    assert transport.run("reading", (20,), lambda: 43, 3) == 43
+    assert transport.resyncs == 1  # clean again: the normal path costs nothing
+
+
+def test_transport_counts_failed_tries_and_stops_at_a_refusal():
+    from ihmkit.hw.dynamixel._port import _Failure
+
+    waits = []
+    _, transport = _transport(waits)
+    calls = []
+
+    def times_out():
+        calls.append(1)
+        raise _Failure(CommTimeoutError, "no status packet (timeout)", (20,))
+
+    with pytest.raises(CommTimeoutError, match="after 3 tries") as info:
+        transport.run("reading present_position", (20,), times_out, 3)
+    assert info.value.tries == 3 and len(calls) == 3 and len(waits) == 2
+    assert transport.error_counts == {"left": 3}
+
+    def refused():
+        raise _Failure(ServoHardwareError, "refused", (20,), retry=False, code=7)
+
+    with pytest.raises(ServoHardwareError) as hw:
+        transport.run("writing", (20,), refused, 3)
+    assert hw.value.code == 7 and transport.error_counts == {"left": 4}
+
+
+def test_transport_latches_a_vanished_port():
+    waits = []
+    port, transport = _transport(waits)
+
+    def vanished():
+        raise OSError(5, "Input/output error")
+
+    with pytest.raises(DisconnectedError, match="vanished"):
+        transport.run("reading", (20,), vanished, 3)
+    with pytest.raises(DisconnectedError, match="reconnect"):
+        transport.run("reading", (20,), lambda: 1, 3)
+    fresh = _RecordingPort()
+    transport.replace_port(fresh)
+    assert port.closed and transport.port is fresh and transport.disconnected is None
+    assert transport.run("reading", (20,), lambda: 1, 3) == 1
+    transport.close()
+    assert fresh.closed and transport.closed
+    with pytest.raises(DisconnectedError, match="closed"):
+        transport.run("reading", (20,), lambda: 1, 3)
