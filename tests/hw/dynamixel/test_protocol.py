@@ -281,9 +281,9 @@ def test_works_with_pre_3_8_sdk_signatures(clock):
 
 @pytest.mark.parametrize("params", [b"", b"\x01\x02\x03\x04", b"\xff\xff\xfd\x00"])
 def test_status_fields_read_the_named_offsets(params):
-    from ihmkit.hw.dynamixel import Protocol1, Protocol2
-
     import dynamixel_sdk as sdk
+
+    from ihmkit.hw.dynamixel import Protocol1, Protocol2
 
     # alert bit, no instruction error; the SDK hands packets over unstuffed
     p2 = sdk.Protocol2PacketHandler().removeStuffing(list(DxlEmulator._p2_packet(21, 0x80, params)))
