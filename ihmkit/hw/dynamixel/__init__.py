@@ -5,23 +5,30 @@ module                     what it holds
 =========================  ===========================================================
 (this package)             :class:`DynamixelBus` (SI units, a ``ServoBus``),
                            :class:`BusOptions`, the port helpers, :func:`scan`
-``_bus``                   the public layer over the three objects below
+``_bus``                   the public layer, composed of the objects below
 ``_transport``             :class:`Transport`: port, lock, tries, disconnect latch,
                            counters, injected ``sleep``/``clock``, resynchronisation
 ``_protocol``              :class:`Protocol2` / :class:`Protocol1`: what differs by
-                           protocol version (status layout, error bits, modes, ...)
+                           protocol version (status layout, error bits, ping, modes)
 ``_registers``             raw control-table reads and writes, status packets checked
+``_modes``                 the mode cache, mode switching and EEPROM writes
+``_goals``                 goals in SI units checked and converted (no I/O)
+``_limits``                servos outside their limits on connect
+``_options``               :class:`BusOptions` (frozen, validated)
+``_port``                  port handlers, latency timer, adapters, SDK results
+``_scan``                  :func:`scan` (broadcast or per-id ping)
 ``_wire``                  packet offsets, instruction and error codes, defined once
 ``control_table``          models, fields, unit conversions, :class:`MotorConfig`
 ``calibration``            versioned calibration files
 ``emulator``               :class:`DxlEmulator`: servos on a pty answering real packets
+                           (servo model in ``_emulated_servo``)
 ``cli``                    ``ihmkit hw scan`` and ``ihmkit hw doctor``
 =========================  ===========================================================
 
 ``dynamixel_sdk`` and ``serial`` are imported only when a bus or port is built;
 ``import ihmkit.hw.dynamixel`` does not load them. The old module paths
 ``ihmkit.hw.control_table``, ``ihmkit.hw.dxl_emulator`` and ``ihmkit.hw.calibration``
-are aliases of the modules here.
+are aliases of the modules here (the same module objects).
 """
 
 from ihmkit.hw.dynamixel._bus import DynamixelBus
