@@ -215,11 +215,11 @@ class DynamixelBus:
                 sleep=sleep,
             )
             self._registers = Registers(self._transport, self._protocol, packet_handler, motors)
-            self.adapter_serial = adapter_serial
+            self._adapter_serial = adapter_serial
             self._list_ports = list_ports
             self._latency_reader = latency_reader
             self._modes = Modes(self._registers, self._protocol)
-            self.found_models: dict[int, str | None] = {}
+            self._found_models: dict[int, str | None] = {}
             if connect:
                 self.connect()
         except BaseException:
@@ -306,7 +306,7 @@ class DynamixelBus:
             except ConfigurationError:
                 found[m.id] = f"model {number}"
             wrong = wrong or found[m.id] != m.model
-        self.found_models = found
+        self._found_models = found
         if wrong or None in found.values():
             shown = {i: ("no answer" if v is None else v) for i, v in found.items()}
             message = f"connecting on {self.port_name} failed: expected {expected}, found {shown}"
@@ -431,6 +431,16 @@ class DynamixelBus:
     @property
     def hold_current(self) -> float | None:
         return self._options.hold_current
+
+    @property
+    def adapter_serial(self) -> str | None:
+        """USB serial number of the adapter (None for ptys and unknown adapters)."""
+        return self._adapter_serial
+
+    @property
+    def found_models(self) -> dict[int, str | None]:
+        """Model name found at each id on the last connect (None: no answer)."""
+        return dict(self._found_models)
 
     @property
     def port_name(self) -> str:
