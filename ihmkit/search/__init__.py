@@ -8,11 +8,12 @@
 
 from ihmkit.search._anytime import AnytimeResult, Improvement, anytime_search
 from ihmkit.search._core import Problem, SearchResult, best_first_search, search
-from ihmkit.search._vf_domain import ACTIONS, Plan, VFLattice, VFPlanner, ViaPoint
+from ihmkit.search._vf_domain import ACTIONS, HEURISTICS, Plan, VFLattice, VFPlanner, ViaPoint
 from ihmkit.search._vf_search import LatticeSearch
 
 __all__ = [
     "ACTIONS",
+    "HEURISTICS",
     "AnytimeResult",
     "Improvement",
     "LatticeSearch",

@@ -42,12 +42,17 @@ class Improvement:
 
 @dataclass(frozen=True, slots=True)
 class AnytimeResult:
-    """All improvements in order (the last is the best) and the total effort."""
+    """All improvements in order (the last is the best) and the total effort.
+
+    ``last_reason`` is the last search round's :attr:`SearchResult.reason` (``""`` when
+    no round ran).
+    """
 
     improvements: tuple[Improvement, ...]
     expansions: int
     elapsed_s: float
     proved_optimal: bool
+    last_reason: str = ""
 
     @property
     def best(self) -> Improvement | None:
@@ -96,6 +101,7 @@ def anytime_search(
     total = 0
     incumbent = math.inf
     proved = False
+    last_reason = ""
     for eps in eps_list:
         remaining = time_budget - (clock() - t0)
         if remaining <= 0.0:
@@ -113,6 +119,7 @@ def anytime_search(
             clock=clock,
         )
         total += res.expansions
+        last_reason = res.reason
         if res.found and res.cost < incumbent:
             incumbent = res.cost
             bound = None if beta < 1.0 else eps
@@ -129,4 +136,4 @@ def anytime_search(
                     last.cost, last.epsilon, 1.0, last.expansions, last.elapsed_s, last.result
                 )
             break
-    return AnytimeResult(tuple(improvements), total, clock() - t0, proved)
+    return AnytimeResult(tuple(improvements), total, clock() - t0, proved, last_reason)

@@ -24,8 +24,24 @@ per rotation, plus an optional ``rotation_cost``), counted in lattice steps insi
 the search so that sums stay exact, and reported in metres. The heuristic is the
 turns' cost on the cheaper way round the faces plus the Manhattan distance the
 slides must still cover after the turns' displacement
-(:meth:`VFLattice.heuristic_table`). It is admissible and consistent, so
-``epsilon = beta = 1`` plans are optimal.
+(:meth:`VFLattice.heuristic_table`, ``heuristic="turns"``, the default), or the
+paper's plain Manhattan distance ``|d_L - g_L| + |d_R - g_R|`` (``heuristic="manhattan"``,
+the "Manhattan distance towards the goal" of Eq. 3). Both are admissible and
+consistent (every action costs at least the Manhattan distance it covers), so
+``epsilon = beta = 1`` plans are optimal with either. The turns heuristic is exact on
+most nodes, which leaves ``epsilon`` little to save; the Manhattan one ignores the
+turns, so weighting it (Eq. 6) cuts expansions as in the paper's Fig. 3.
+
+Rotation names are the lab's: ``rotate_cw`` puts the face above the left contact
+down on the left finger, so the orientation relative to the left finger *rises* by
+the exterior angle (+90 deg for a square), and the object turns counter-clockwise in
+the hand frame (counter-clockwise positive); ``rotate_ccw`` is its inverse.
+
+The switching offset: one ``(d_L, d_R, face)`` gives two poses, flat on the left
+and flat on the right finger, so the modelled object jumps at a switch between them
+(:attr:`VFLattice.switch_offsets`; up to about 3.5 mm for a 2 cm square, 7.0 mm for
+2.5 cm and 14.4 mm for 3.3 cm on the 1 mm lattice). :class:`Plan` lists its jumps;
+its path length leaves them out.
 """
 
 from __future__ import annotations
@@ -46,7 +62,7 @@ from ihmkit.search._core import check_node_index, check_weights
 from ihmkit.search._vf_search import LatticeSearch
 from ihmkit.state import Finger, FingerSpaceState, FrictionMode, Pose2D
 
-__all__ = ["ACTIONS", "MAX_NODES", "ViaPoint", "Plan", "VFLattice", "VFPlanner"]
+__all__ = ["ACTIONS", "HEURISTICS", "MAX_NODES", "ViaPoint", "Plan", "VFLattice", "VFPlanner"]
 
 MAX_NODES = 400_000
 """Largest lattice built (about 2 s and 0.5 GB; the 0.5 mm square lattice has 68k)."""
@@ -59,6 +75,9 @@ ACTIONS = (
     "rotate_cw",
     "rotate_ccw",
 )
+HEURISTICS = ("turns", "manhattan")
+"""Names of the planner's heuristics (see :meth:`VFLattice.heuristic_table`)."""
+
 SLIDE_LEFT_UP, SLIDE_LEFT_DOWN, SLIDE_RIGHT_UP, SLIDE_RIGHT_DOWN, ROTATE_CW, ROTATE_CCW = range(6)
 
 MODES = (
@@ -117,12 +136,7 @@ class VFLattice:
         self.cw_di = np.rint(f.length / res).astype(int)
         self.cw_dj = np.rint(f.below_v / res).astype(int)
         # How far rounding the turns' contact travel to the lattice moves a contact, m.
-        self.snap_error = float(
-            max(
-                np.abs(self.cw_di * res - f.length).max(),
-                np.abs(self.cw_dj * res - f.below_v).max(),
-            )
-        )
+        self.snap_error = self.turn_snap_error(grasp, res)
         if self.snap_error > 1e-6 * res and not snap_rotations:
             travel = sorted({round(float(v) * 1e3, 6) for v in np.r_[f.length, f.below_v]})
             raise ConfigurationError(
@@ -149,6 +163,40 @@ class VFLattice:
         self.ccw_cost = [self.cw_cost[nxt[face]] for face in range(k)]
         self.searcher = LatticeSearch(self)
         self._lock = threading.Lock()  # the searcher's buffers serve one query at a time
+
+    @staticmethod
+    def turn_snap_error(grasp: VFGrasp, resolution: float) -> float:
+        """How far rounding the turns' contact travel to a lattice of ``resolution`` (m)
+        would move a contact, m (0 when every turn fits the lattice)."""
+        res = check_scalar("resolution", resolution, positive=True)
+        travel = np.r_[grasp.faces.length, grasp.faces.below_v]
+        return float(np.abs(np.rint(travel / res) * res - travel).max())
+
+    @functools.cached_property
+    def switch_offsets(self) -> np.ndarray:
+        """The switching offset at every node, m, shape (n_faces, m, m).
+
+        The distance between the object centre's poses flat on the left and flat on
+        the right finger (Eq. 1 and its mirror) at the same ``(d_L, d_R, face)``: how
+        far the modelled object jumps at a friction switch there. NaN where the object
+        cannot be held flat on both fingers.
+        """
+        dl, dr = np.meshgrid(self.d, self.d, indexing="ij")
+        out = np.full((self.k, self.m, self.m), np.nan)
+        for face in range(self.k):
+            both = self.flat_left[face] & self.flat_right[face]
+            left = self.grasp.pose_array(dl, dr, face, Finger.LEFT)
+            right = self.grasp.pose_array(dl, dr, face, Finger.RIGHT)
+            jump = np.hypot(left[..., 0] - right[..., 0], left[..., 1] - right[..., 1])
+            out[face][both] = jump[both]
+        out.setflags(write=False)
+        return out
+
+    @property
+    def max_switch_offset(self) -> float:
+        """The largest switching offset on the lattice, m (0 if no node has both)."""
+        offsets = self.switch_offsets
+        return float(np.nanmax(offsets)) if np.isfinite(offsets).any() else 0.0
 
     # -- indexing ---------------------------------------------------------------
     def index(self, state: FingerSpaceState) -> int:
@@ -279,20 +327,28 @@ class VFLattice:
             f = up
         return (int(cw_l), int(cw_r), cw_c), (int(ccw_l), int(ccw_r), ccw_c)
 
-    def heuristic_table(self, goal: int) -> list[float]:
+    def heuristic_table(self, goal: int, heuristic: str = "turns") -> list[float]:
         """Admissible, consistent cost-to-go to ``goal`` (lattice steps), one per node.
 
-        For each way round the faces (:meth:`turn_routes`), the turns' cost plus the
-        Manhattan distance the slides must still cover after the turns' displacement;
-        the smaller of the two. Slides cost their length and turns their travel, so
-        no plan is cheaper (the tests also check it against exact costs-to-go).
+        ``heuristic="turns"`` (the default): for each way round the faces
+        (:meth:`turn_routes`), the turns' cost plus the Manhattan distance the slides
+        must still cover after the turns' displacement; the smaller of the two.
+        ``heuristic="manhattan"``: the VF paper's plain Manhattan distance in finger
+        space, ``|d_L - g_L| + |d_R - g_R|`` (Eq. 3's ``h``), which ignores the face.
+        Slides cost their length and turns their travel (at least the Manhattan
+        distance they cover), so no plan is cheaper than either (the tests also check
+        both against exact costs-to-go).
         """
+        kind = check_heuristic(heuristic)
         k, m = self.k, self.m
         goal = check_node_index("goal", goal, self.n_nodes)
         gk, rest = divmod(goal, m * m)
         gi, gj = divmod(rest, m)
         di = (gi - np.arange(m))[:, None]  # slides still needed on each finger, steps
         dj = (gj - np.arange(m))[None, :]
+        if kind == "manhattan":
+            plain = (np.abs(di) + np.abs(dj)).astype(float)
+            return np.broadcast_to(plain, (k, m, m)).ravel().tolist()
         h = np.empty((k, m, m))
         for face in range(k):
             h[face] = np.min(
@@ -303,6 +359,26 @@ class VFLattice:
                 axis=0,
             )
         return h.ravel().tolist()
+
+
+def check_heuristic(heuristic) -> str:
+    """Return ``heuristic`` if it names one of :data:`HEURISTICS`."""
+    if heuristic not in HEURISTICS:
+        raise ConfigurationError(f"heuristic must be one of {HEURISTICS}, got {heuristic!r}")
+    return heuristic
+
+
+def _state_dict(state: FingerSpaceState, orientation: float) -> dict:
+    return {
+        "d_left_m": state.d_left,
+        "d_right_m": state.d_right,
+        "face": state.face,
+        "orientation_rad": orientation + 0.0,  # never -0.0
+    }
+
+
+def _pose_dict(pose: Pose2D) -> dict:
+    return {"x_m": pose.x + 0.0, "y_m": pose.y + 0.0, "theta_rad": pose.theta + 0.0}
 
 
 @dataclass(frozen=True, slots=True)
@@ -326,7 +402,11 @@ class Plan:
     finger of the action that reached it (the first action's for ``states[0]``).
     ``path_length_m`` sums the object centre's straight moves, each pair of poses
     taken in the mode of the action between them. ``switches`` counts friction-mode
-    changes between consecutive actions.
+    changes between consecutive actions. ``switch_jumps`` lists ``(i, offset_m)`` for
+    every ``states[i]`` where the finger the object lies flat on changes, so that the
+    modelled pose jumps by the switching offset (:attr:`VFLattice.switch_offsets`);
+    the path length leaves these jumps out. ``heuristic`` names the search's
+    heuristic (:data:`HEURISTICS`).
     """
 
     actions: tuple[str, ...]
@@ -341,33 +421,44 @@ class Plan:
     plan_time_s: float
     epsilon: float
     beta: float
+    switch_jumps: tuple[tuple[int, float], ...] = ()
+    heuristic: str = "turns"
 
     def to_dict(self) -> dict:
-        """A JSON-ready summary (lengths in m, orientations in degrees)."""
+        """A JSON-ready summary in SI units, one meaning per key.
+
+        ``states`` and ``via_points[].state`` are objects with ``d_left_m``,
+        ``d_right_m``, ``face`` and ``orientation_rad`` (relative to the left finger);
+        ``poses`` and ``via_points[].pose`` are hand-frame poses ``x_m``, ``y_m``,
+        ``theta_rad`` (counter-clockwise positive).
+        """
+        by_state = dict(zip(self.states, self.orientations, strict=True))
         return {
             "found": True,
-            "cost": self.cost,
+            "heuristic": self.heuristic,
+            "epsilon": self.epsilon,
+            "beta": self.beta,
+            "cost_m": self.cost,
             "expansions": self.expansions,
+            "switches": self.switches,
+            "switch_jumps": [{"state": i, "offset_m": off} for i, off in self.switch_jumps],
+            "path_length_m": self.path_length_m,
+            "plan_time_s": self.plan_time_s,
             "actions": list(self.actions),
             "states": [
-                [s.d_left, s.d_right, round(math.degrees(a), 9)]
-                for s, a in zip(self.states, self.orientations, strict=True)
+                _state_dict(s, a) for s, a in zip(self.states, self.orientations, strict=True)
             ],
-            "poses": [[p.x, p.y, math.degrees(p.theta)] for p in self.poses],
+            "poses": [_pose_dict(p) for p in self.poses],
             "via_points": [
                 {
                     "action": v.action,
                     "mode": str(v.mode),
                     "steps": v.steps,
-                    "state": [v.state.d_left, v.state.d_right, v.state.face],
+                    "state": _state_dict(v.state, by_state[v.state]),
+                    "pose": _pose_dict(v.pose),
                 }
                 for v in self.via_points
             ],
-            "switches": self.switches,
-            "path_length_m": self.path_length_m,
-            "plan_time_s": self.plan_time_s,
-            "epsilon": self.epsilon,
-            "beta": self.beta,
         }
 
 
@@ -389,7 +480,8 @@ class VFPlanner:
     A goal given as a pose is matched in finger space: the plan ends at that pose's
     lattice state. If the last action holds the object on the other finger than the
     pose was computed for, the model's pose there differs by the switching offset
-    (a few mm at most, see :mod:`ihmkit.kinematics`); the closed loop removes it.
+    (:attr:`VFLattice.switch_offsets`: up to about 3.5 mm for a 2 cm square, 7.0 mm for
+    2.5 cm, 14.4 mm for 3.3 cm); the closed loop removes it.
     """
 
     def __init__(
@@ -442,6 +534,7 @@ class VFPlanner:
         beta: float = 0.1,
         max_expansions: int | None = None,
         time_budget: float | None = None,
+        heuristic: str = "turns",
     ) -> Plan:
         """Plan from ``start`` to ``goal``; raises :class:`NoPathError` when there is none.
 
@@ -454,12 +547,17 @@ class VFPlanner:
         beta : float
             Parent-action discount (Eqs. 4-5), ``0 < beta <= 1``.
         max_expansions, time_budget : optional
-            Search limits; hitting one raises :class:`NoPathError` saying which.
+            Search limits; hitting one raises :class:`NoPathError` saying which. The
+            clock is read every 256 expansions, so a search may overrun
+            ``time_budget`` by up to 256 expansions.
+        heuristic : {"turns", "manhattan"}
+            The heuristic (:meth:`VFLattice.heuristic_table`); both admissible.
         """
         t0 = time.perf_counter()
         eps, b = check_weights(epsilon, beta)
+        kind = check_heuristic(heuristic)
         s, g = self.node(start, "start"), self.node(goal, "goal")
-        h = self.lattice.heuristic_table(g)
+        h = self.lattice.heuristic_table(g, kind)
         with self.lattice._lock:
             res = self.lattice.searcher.run(
                 s,
@@ -474,7 +572,8 @@ class VFPlanner:
             what = {
                 "exhausted": "the goal is unreachable from the start",
                 "max_expansions": f"max_expansions={max_expansions} reached",
-                "time_budget": f"time_budget={time_budget} s spent",
+                "time_budget": f"time_budget={time_budget} s spent (the clock is read "
+                "every 256 expansions)",
             }[res.reason]
             raise NoPathError(
                 f"no plan from {self.lattice.state(s)} to {self.lattice.state(g)}: {what} "
@@ -482,7 +581,7 @@ class VFPlanner:
                 reason=res.reason,
                 expansions=res.expansions,
             )
-        return self._plan_from(res.path, res.actions, res.cost, res.expansions, t0, eps, b)
+        return self._plan_from(res.path, res.actions, res.cost, res.expansions, t0, eps, b, kind)
 
     def plan_anytime(
         self,
@@ -492,19 +591,38 @@ class VFPlanner:
         epsilons=(5.0, 3.0, 2.0, 1.5, 1.2, 1.0),
         beta: float = 1.0,
         time_budget: float = 0.1,
+        max_expansions: int | None = None,
+        heuristic: str = "turns",
     ) -> list[tuple[Plan, float | None]]:
         """Improving plans ``(plan, suboptimality bound)``; the last is the best.
 
-        Raises :class:`NoPathError` when not even a first plan was found in time.
+        One weighted A* search per ``epsilons`` entry (decreasing), each pruned by the
+        incumbent's cost (:func:`ihmkit.search.anytime_search`), until they run out or
+        ``time_budget`` s pass; ``max_expansions`` caps each search. Raises
+        :class:`NoPathError` when not even a first plan was found.
         """
         t0 = time.perf_counter()
+        kind = check_heuristic(heuristic)
         s, g = self.node(start, "start"), self.node(goal, "goal")
-        problem = _Problem(self.lattice, g)
-        out = anytime_search(problem, s, epsilons=epsilons, beta=beta, time_budget=time_budget)
+        problem = _Problem(self.lattice, g, kind)
+        out = anytime_search(
+            problem,
+            s,
+            epsilons=epsilons,
+            beta=beta,
+            time_budget=time_budget,
+            max_expansions=max_expansions,
+        )
         if not out.improvements:
+            if out.elapsed_s >= time_budget or out.last_reason == "time_budget":
+                reason, what = "time_budget", f"within {time_budget} s"
+            elif out.last_reason == "max_expansions":
+                reason, what = "max_expansions", f"within max_expansions={max_expansions}"
+            else:
+                reason, what = "exhausted", "(the goal is unreachable from the start)"
             raise NoPathError(
-                f"no plan within {time_budget} s ({out.expansions} expansions)",
-                reason="time_budget" if out.elapsed_s >= time_budget else "exhausted",
+                f"no plan {what} ({out.expansions} expansions)",
+                reason=reason,
                 expansions=out.expansions,
             )
         return [
@@ -517,6 +635,7 @@ class VFPlanner:
                     t0,
                     imp.epsilon,
                     beta,
+                    kind,
                     elapsed=imp.elapsed_s,
                 ),
                 imp.bound,
@@ -524,13 +643,16 @@ class VFPlanner:
             for imp in out.improvements
         ]
 
-    def problem(self, goal: FingerSpaceState | Pose2D):
+    def problem(self, goal: FingerSpaceState | Pose2D, heuristic: str = "turns"):
         """The domain as a :class:`ihmkit.search.Problem` over lattice node ints, with
-        costs and heuristic in lattice steps (multiply by the resolution for metres)."""
-        return _Problem(self.lattice, self.node(goal, "goal"))
+        costs and heuristic (``"turns"`` or ``"manhattan"``) in lattice steps (multiply
+        by the resolution for metres)."""
+        return _Problem(self.lattice, self.node(goal, "goal"), check_heuristic(heuristic))
 
     # -- results -------------------------------------------------------------------
-    def _plan_from(self, path, actions, cost, expansions, t0, eps, beta, elapsed=None) -> Plan:
+    def _plan_from(
+        self, path, actions, cost, expansions, t0, eps, beta, heuristic, elapsed=None
+    ) -> Plan:
         lat, grasp = self.lattice, self.grasp
         states = tuple(lat.state(n) for n in path)
         dl = np.array([s.d_left for s in states])
@@ -547,6 +669,18 @@ class VFPlanner:
             xy = by_side[FLAT_ON[a]]
             length += math.hypot(*(xy[i + 1, :2] - xy[i, :2]))
         switches = sum(MODES[a] != MODES[b] for a, b in zip(actions, actions[1:], strict=False))
+        jumps = tuple(
+            (
+                i + 1,
+                float(
+                    math.hypot(
+                        *(by_side[Finger.LEFT][i + 1, :2] - by_side[Finger.RIGHT][i + 1, :2])
+                    )
+                ),
+            )
+            for i, (a, b) in enumerate(zip(actions, actions[1:], strict=False))
+            if FLAT_ON[a] != FLAT_ON[b]
+        )
         vias, run_start = [], 0
         for i, a in enumerate(actions):
             if i + 1 == len(actions) or actions[i + 1] != a:
@@ -557,7 +691,7 @@ class VFPlanner:
         return Plan(
             actions=tuple(ACTIONS[a] for a in actions),
             states=states,
-            orientations=tuple(float(grasp.faces.alpha[s.face]) for s in states),
+            orientations=tuple(float(grasp.faces.alpha[s.face]) + 0.0 for s in states),
             poses=poses,
             via_points=tuple(vias),
             cost=float(cost) * lat.resolution,
@@ -567,16 +701,18 @@ class VFPlanner:
             plan_time_s=float(took),
             epsilon=float(eps),
             beta=float(beta),
+            switch_jumps=jumps,
+            heuristic=heuristic,
         )
 
 
 class _Problem:
     """:class:`ihmkit.search.Problem` view of a lattice and a goal node."""
 
-    def __init__(self, lattice: VFLattice, goal: int):
+    def __init__(self, lattice: VFLattice, goal: int, heuristic: str = "turns"):
         self.goal = goal
         self.successors = lattice.successors.__getitem__
-        self.heuristic = lattice.heuristic_table(goal).__getitem__
+        self.heuristic = lattice.heuristic_table(goal, heuristic).__getitem__
 
     def is_goal(self, node: int) -> bool:
         return node == self.goal

@@ -169,9 +169,15 @@ def test_lab_query(square):
         for m in modes
     )
     d = plan.to_dict()
-    assert d["found"] and d["states"][0] == [0.075, 0.075, -90.0]
-    assert d["states"][-1] == [0.107, 0.115, 90.0]
+    first, last = d["states"][0], d["states"][-1]
+    assert d["found"] and (first["d_left_m"], first["d_right_m"]) == (0.075, 0.075)
+    assert first["orientation_rad"] == pytest.approx(-math.pi / 2)
+    assert (last["d_left_m"], last["d_right_m"]) == (0.107, 0.115)
+    assert last["orientation_rad"] == pytest.approx(math.pi / 2)
     assert d["expansions"] == plan.expansions and d["switches"] == plan.switches
+    # one meaning per key: a via point's state is a state, its pose a hand-frame pose
+    assert d["via_points"][-1]["state"] == last
+    assert d["via_points"][-1]["pose"]["theta_rad"] == pytest.approx(plan.poses[-1].theta)
 
 
 def test_goal_as_a_pose(planner, square):
@@ -368,3 +374,115 @@ def test_heuristic_is_admissible_and_consistent(planner, reference, rng):
         for node in nodes[::3]:
             for child, _, cost in lat.successors[node]:
                 assert h[node] <= cost + h[child] + 1e-9
+
+
+def test_no_negative_zero_orientation(planner):
+    """Face 2 of a square is at 0 rad relative to the left finger (atan2 gives -0.0)."""
+    plan = planner.plan(FingerSpaceState(0.08, 0.1, 2), FingerSpaceState(0.09, 0.1, 2))
+    assert all(math.copysign(1.0, a) == 1.0 for a in plan.orientations)
+    for s in plan.to_dict()["states"]:
+        assert math.copysign(1.0, s["orientation_rad"]) == 1.0
+
+
+def test_manhattan_heuristic_is_the_papers_and_admissible(planner, reference, rng):
+    """|d_L - g_L| + |d_R - g_R| in lattice steps, below exact costs-to-go, consistent,
+    and never above the turns heuristic (which is tighter)."""
+    _, _, graph = reference
+    lat = planner.lattice
+    m = lat.m
+    nodes = np.flatnonzero(lat.feasible.ravel())
+    for goal in rng.choice(nodes, 4, replace=False):
+        goal = int(goal)
+        h = np.array(lat.heuristic_table(goal, "manhattan"))
+        turns = np.array(lat.heuristic_table(goal))
+        gs = lat.state(goal)
+        for node in rng.choice(lat.n_nodes, 50):
+            s = lat.state(int(node))
+            want = (abs(s.d_left - gs.d_left) + abs(s.d_right - gs.d_right)) / RES
+            assert h[node] == pytest.approx(want, abs=1e-6)
+        exact = dijkstra(graph.T.tocsr(), indices=goal)
+        reach = np.isfinite(exact)
+        assert np.all(h[reach] * RES <= exact[reach] + 1e-9)
+        assert np.all(h <= turns + 1e-9)
+        assert np.mean(h[reach] < turns[reach]) > 0.3  # it ignores the turns
+        for node in nodes[::5]:
+            for child, _, cost in lat.successors[node]:
+                assert h[node] <= cost + h[child] + 1e-9
+    assert m > 2
+
+
+@pytest.mark.parametrize("eps, beta", [(1.0, 1.0), (2.0, 1.0), (2.0, 0.1), (1.0, 0.1)])
+def test_manhattan_lattice_search_matches_the_generic_core(planner, rng, eps, beta):
+    """Both searches take the Manhattan heuristic and agree node for node."""
+    from ihmkit.search import search
+
+    lat = planner.lattice
+    for start, goal, a, b in _random_queries(planner, rng, 12):
+        generic = search(planner.problem(goal, "manhattan"), a, epsilon=eps, beta=beta)
+        try:
+            plan = planner.plan(start, goal, epsilon=eps, beta=beta, heuristic="manhattan")
+        except NoPathError:
+            assert not generic.found
+            continue
+        assert plan.heuristic == "manhattan"
+        assert tuple(lat.index(s) for s in plan.states) == generic.path
+        assert plan.expansions == generic.expansions
+        assert plan.cost == pytest.approx(generic.cost * RES, abs=1e-12)
+
+
+def test_manhattan_plans_are_optimal_at_epsilon_one(planner, reference, rng):
+    _, _, graph = reference
+    for start, goal, a, b in _random_queries(planner, rng, 15):
+        best = dijkstra(graph, indices=a)[b]
+        if not np.isfinite(best):
+            continue
+        plan = planner.plan(start, goal, epsilon=1.0, beta=1.0, heuristic="manhattan")
+        _check_valid(planner, plan, start, goal)
+        assert plan.cost == pytest.approx(best, abs=1e-9)
+        weighted = planner.plan(start, goal, epsilon=3.0, beta=1.0, heuristic="manhattan")
+        assert weighted.cost <= 3.0 * best + 1e-9
+
+
+def test_unknown_heuristic_is_refused(planner):
+    from ihmkit.errors import ConfigurationError
+
+    s = FingerSpaceState(0.08, 0.1, 3)
+    with pytest.raises(ConfigurationError, match="heuristic must be one of"):
+        planner.plan(s, s, heuristic="euclid")
+
+
+@pytest.mark.parametrize(
+    "side, low, high", [(0.02, 3.3, 3.7), (0.025, 6.8, 7.2), (0.033, 14.2, 14.6)]
+)
+def test_switching_offset_is_the_two_poses_apart(side, low, high):
+    """The largest jump between the flat-on-left and flat-on-right poses on the 1 mm
+    lattice, against poses computed one by one (the issue measured 3.4, 7.0, 14.4 mm)."""
+    grasp = VFGrasp(VFHand(), Polygon.square(side))
+    lat = VFPlanner(grasp, snap_rotations=True).lattice
+    offsets = lat.switch_offsets
+    assert low * 1e-3 < lat.max_switch_offset < high * 1e-3
+    face, i, j = np.unravel_index(np.nanargmax(offsets), offsets.shape)
+    s = FingerSpaceState(float(lat.d[i]), float(lat.d[j]), int(face))
+    left, right = grasp.pose(s, "left"), grasp.pose(s, "right")
+    assert math.hypot(left.x - right.x, left.y - right.y) == pytest.approx(lat.max_switch_offset)
+    one_sided = ~(lat.flat_left & lat.flat_right)
+    assert np.all(np.isnan(offsets[one_sided]))
+
+
+def test_plan_lists_its_switching_jumps(square):
+    """Every change of the finger the object lies flat on is a jump, of the offset there;
+    the path length leaves it out."""
+    planner = VFPlanner(square)
+    plan = planner.plan(FingerSpaceState(0.075, 0.075, 3), FingerSpaceState(0.107, 0.115, 1))
+    flat = [FLAT[a[:10]] if a.startswith("slide") else "left" for a in plan.actions]
+    want = [i + 1 for i in range(len(flat) - 1) if flat[i] != flat[i + 1]]
+    assert [i for i, _ in plan.switch_jumps] == want and want
+    for i, off in plan.switch_jumps:
+        left, right = square.pose(plan.states[i], "left"), square.pose(plan.states[i], "right")
+        assert off == pytest.approx(math.hypot(left.x - right.x, left.y - right.y))
+    # the path length: each action's move in its own mode, jumps left out
+    moved = 0.0
+    for side, a, b in zip(flat, plan.states[:-1], plan.states[1:], strict=True):
+        pa, pb = square.pose(a, side), square.pose(b, side)
+        moved += math.hypot(pb.x - pa.x, pb.y - pa.y)
+    assert plan.path_length_m == pytest.approx(moved)
