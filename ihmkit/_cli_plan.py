@@ -1,4 +1,10 @@
-"""``ihmkit plan`` and ``ihmkit demo``: plan a VF manipulation from the command line."""
+"""``ihmkit plan`` and ``ihmkit demo``: plan a VF manipulation from the command line.
+
+Outcomes and exit codes (:data:`ihmkit._cli_report.EXIT_CODES`): 0 a plan, 1 no plan
+exists, 2 bad input, 3 a search limit stopped the search. With ``--json`` every
+outcome is one JSON object on stdout with ``found`` and ``error`` (``null``, or an
+object with ``type`` and ``message``).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,22 @@ import json
 import math
 import sys
 
-__all__ = ["register", "parse_object", "parse_state"]
+from ihmkit._cli_report import (
+    COST,
+    EXIT_CODES,
+    EXIT_FOUND,
+    ROTATION_NAMES,
+    Target,
+    clean,
+    error_record,
+    exit_code_for,
+    fmt,
+    plan_lines,
+    plan_record,
+    query_lines,
+)
+
+__all__ = ["register", "parse_object", "parse_state", "COMMA_LIST_OPTIONS"]
 
 LAB_QUERY = {"object": "square:0.02", "start": "0.075,0.075,-90", "goal": "0.107,0.115,90"}
 COMPARE = (
@@ -16,6 +37,10 @@ COMPARE = (
     ("weighted", "eps", None),
     ("both", "eps", "beta"),
 )
+DEFAULT_EPSILON = 2.0
+ANYTIME_EPSILONS = (5.0, 3.0, 2.0, 1.5, 1.2, 1.0)
+COMMA_LIST_OPTIONS = ("--start", "--goal")
+"""Options whose value is a comma list that may start with a minus sign."""
 
 
 def parse_object(spec: str):
@@ -37,10 +62,8 @@ def parse_object(spec: str):
     raise ShapeError(f"object must be square:S, rectangle:WxH or hexagon:S (m), got {spec!r}")
 
 
-def parse_state(text: str, grasp, label: str):
-    """``d_left,d_right,orientation_deg`` -> FingerSpaceState."""
+def _parse_numbers(text: str, label: str) -> tuple[float, float, float]:
     from ihmkit.errors import InfeasibleStateError
-    from ihmkit.state import FingerSpaceState
 
     try:
         dl, dr, deg = (float(v) for v in text.split(","))
@@ -48,8 +71,85 @@ def parse_state(text: str, grasp, label: str):
         raise InfeasibleStateError(
             f"--{label} must be d_left,d_right,orientation_deg (m, m, deg), got {text!r}"
         ) from err
-    face = grasp.face_for_orientation(math.radians(deg))
-    return FingerSpaceState(dl, dr, face)
+    if not all(math.isfinite(v) for v in (dl, dr, deg)):
+        raise InfeasibleStateError(f"--{label} values must be finite, got {text!r}")
+    return dl, dr, deg
+
+
+def _face(grasp, deg: float, label: str) -> int:
+    from ihmkit.errors import InfeasibleStateError
+
+    alphas = [math.degrees(a) for a in grasp.faces.alpha]
+    diff = [abs((a - deg + 180.0) % 360.0 - 180.0) for a in alphas]
+    face = min(range(len(alphas)), key=diff.__getitem__)
+    if diff[face] > 1.0:
+        have = ", ".join(fmt(a, 6).rstrip("0").rstrip(".") for a in alphas)
+        raise InfeasibleStateError(
+            f"--{label}: no face of {grasp.polygon.name} has orientation "
+            f"{fmt(deg, 6).rstrip('0').rstrip('.')} deg relative to the left finger; "
+            f"its faces have {have} deg"
+        )
+    return face
+
+
+def parse_state(text: str, grasp, label: str):
+    """``d_left,d_right,orientation_deg`` -> FingerSpaceState."""
+    from ihmkit.errors import ConfigurationError, InfeasibleStateError
+    from ihmkit.state import FingerSpaceState
+
+    dl, dr, deg = _parse_numbers(text, label)
+    face = _face(grasp, deg, label)
+    try:
+        return FingerSpaceState(dl, dr, face)
+    except ConfigurationError as err:
+        raise InfeasibleStateError(f"--{label} {text}: {err}") from err
+
+
+def _target(args, planner, label: str) -> Target:
+    """The start or goal the user gave (or the default), checked against the lattice."""
+    from ihmkit.errors import ConfigurationError, InfeasibleStateError
+
+    typed = getattr(args, label)
+    default = typed is None
+    text = LAB_QUERY[label] if default else typed
+    try:
+        state = parse_state(text, planner.grasp, label)
+        planner.node(state, label)
+    except (InfeasibleStateError, ConfigurationError) as err:
+        if not default:
+            raise
+        raise type(err)(
+            f"{err} [--{label} was not given: its default {text} is the lab's query for "
+            f"{LAB_QUERY['object']}; pass --{label} d_left,d_right,orientation_deg for "
+            f"{args.object}]"
+        ) from err
+    typed_deg = _parse_numbers(text, label)[2]
+    return Target(label, text, default, state, planner.grasp.orientation(state.face), typed_deg)
+
+
+def _check_turns_fit(grasp, resolution: float) -> None:
+    """Refuse, in the command line's words, turns that do not fit the lattice."""
+    from ihmkit.errors import ConfigurationError
+    from ihmkit.search import VFLattice
+
+    error = VFLattice.turn_snap_error(grasp, resolution)
+    if error <= 1e-6 * resolution:
+        return
+    travel = sorted({round(float(v) * 1e3, 6) for v in (*grasp.faces.length, *grasp.faces.below_v)})
+    lo, hi = grasp.hand.contact_range
+    fits = [
+        resolution / n
+        for n in range(2, 11)
+        if VFLattice.turn_snap_error(grasp, resolution / n) <= 1e-6 * resolution / n
+        and grasp.n_faces * ((hi - lo) * n / resolution + 1) ** 2 <= 400_000
+    ]
+    hint = f" (e.g. --resolution {fits[0]:g})" if fits else ""
+    raise ConfigurationError(
+        f"{grasp.polygon.name} turns move the contacts by {travel} mm, not multiples of "
+        f"--resolution {resolution:g} m; pass --snap-rotations to round the turns to the "
+        f"lattice (contacts then land up to {error * 1e3:.3g} mm off), or a --resolution "
+        f"that divides them{hint}"
+    )
 
 
 def _setup(args):
@@ -57,124 +157,243 @@ def _setup(args):
     from ihmkit.search import VFPlanner
 
     grasp = VFGrasp(VFHand(), parse_object(args.object))
-    planner = VFPlanner(
-        grasp, resolution=args.resolution, snap_rotations=getattr(args, "snap_rotations", False)
-    )
-    return planner, parse_state(args.start, grasp, "start"), parse_state(args.goal, grasp, "goal")
+    snap = getattr(args, "snap_rotations", False)
+    if not snap:
+        _check_turns_fit(grasp, args.resolution)
+    planner = VFPlanner(grasp, resolution=args.resolution, snap_rotations=snap)
+    return planner, _target(args, planner, "start"), _target(args, planner, "goal")
 
 
-def _summary(plan) -> str:
-    lines = [
-        f"plan: {len(plan.actions)} steps, cost {plan.cost:.4f} m, "
-        f"{plan.switches} friction switches, "
-        f"object path {plan.path_length_m * 100:.2f} cm, {plan.expansions} expansions, "
-        f"{plan.plan_time_s * 1e3:.2f} ms",
-        "via points:",
-    ]
-    for v in plan.via_points:
-        s = v.state
-        lines.append(
-            f"  {v.action:<17} x{v.steps:<3} {str(v.mode):<12} -> d_L {s.d_left * 100:6.2f} cm, "
-            f"d_R {s.d_right * 100:6.2f} cm, face {s.face}  (object at x {v.pose.x * 100:5.2f}, "
-            f"y {v.pose.y * 100:5.2f} cm, {math.degrees(v.pose.theta):7.2f} deg)"
+def _limit_message(err, args) -> str:
+    """A search limit or an unreachable goal, said with the command line's options."""
+    if err.reason == "max_expansions":
+        what = f"--max-expansions {args.max_expansions} reached"
+    elif err.reason == "time_budget" and getattr(args, "anytime", None) is not None:
+        what = f"--anytime {args.anytime:g} s passed before a first plan"
+    elif err.reason == "time_budget":
+        what = (
+            f"--time-budget {args.time_budget:g} s spent (the clock is read every 256 expansions)"
         )
-    return "\n".join(lines)
+    else:
+        defaults = [f"--{x}" for x in ("start", "goal") if getattr(args, x, "") is None]
+        note = (
+            f" [{' and '.join(defaults)} {'was' if len(defaults) == 1 else 'were'} not given: "
+            f"the defaults are the lab's query for {LAB_QUERY['object']}, not for "
+            f"{args.object}]"
+            if defaults and args.object != LAB_QUERY["object"]
+            else ""
+        )
+        return (
+            f"no plan: the goal is unreachable from the start (all {err.expansions} states "
+            f"reachable from the start were searched){note}"
+        )
+    return f"no plan: {what} after {err.expansions} expansions"
 
 
 def _run_plan(args) -> int:
-    from ihmkit.errors import ConfigurationError, NoPathError
+    from ihmkit.errors import IhmkitError, NoPathError
 
-    if args.plot and not args.compare:
-        raise ConfigurationError("--plot draws the four searches of --compare; add --compare")
-    if args.compare and args.anytime is not None:
-        raise ConfigurationError("--compare and --anytime do not combine")
-    planner, start, goal = _setup(args)
-    if args.compare:
-        return _compare(args, planner, start, goal)
-    improvements = None
     try:
-        if args.anytime is not None:
-            plans = planner.plan_anytime(start, goal, beta=args.beta, time_budget=args.anytime)
-            improvements = [
-                {
-                    "epsilon": p.epsilon,
-                    "cost": p.cost,
-                    "bound": bound,
-                    "expansions": p.expansions,
-                    "time_s": p.plan_time_s,
-                }
-                for p, bound in plans
-            ]
-            plan = plans[-1][0]
+        return _plan(args)
+    except IhmkitError as err:
+        code = exit_code_for(err)
+        if isinstance(err, NoPathError):
+            message, extra = _limit_message(err, args), {"reason": err.reason}
+            record = {"expansions": err.expansions}
         else:
-            plan = planner.plan(
-                start,
-                goal,
-                epsilon=args.epsilon,
-                beta=args.beta,
-                max_expansions=args.max_expansions,
-                time_budget=args.time_budget,
-            )
-    except NoPathError as err:
+            message, extra, record = str(err), {}, {}
         if args.json:
             print(
                 json.dumps(
+                    error_record(type(err).__name__, message, code, error_extra=extra, **record)
+                )
+            )
+        else:
+            print(f"ihmkit plan: error: {message}", file=sys.stderr)
+        return code
+
+
+def _plan(args) -> int:
+    from ihmkit.errors import ConfigurationError
+
+    if args.plot and not args.compare:
+        raise ConfigurationError("--plot draws the searches of --compare; add --compare")
+    if args.compare and args.anytime is not None:
+        raise ConfigurationError("--compare and --anytime do not combine")
+    if args.anytime is not None and args.time_budget is not None:
+        raise ConfigurationError(
+            "--anytime S is the time budget of the whole anytime search; drop --time-budget"
+        )
+    planner, start, goal = _setup(args)
+    epsilon = DEFAULT_EPSILON if args.epsilon is None else args.epsilon
+    query = {
+        "object": args.object,
+        "start": start.record(),
+        "goal": goal.record(),
+        "resolution_m": planner.lattice.resolution,
+        "epsilon": epsilon,
+        "beta": args.beta,
+    }
+    if not args.json:
+        print("\n".join(query_lines(args.object, start, goal)))
+    if args.compare:
+        return _compare(args, planner, start, goal, epsilon, query)
+    heuristic = args.heuristic or "turns"
+    query["heuristic"] = heuristic
+    if args.anytime is not None:
+        return _anytime(args, planner, start, goal, heuristic, query)
+    plan = planner.plan(
+        start.state,
+        goal.state,
+        epsilon=epsilon,
+        beta=args.beta,
+        max_expansions=args.max_expansions,
+        time_budget=args.time_budget,
+        heuristic=heuristic,
+    )
+    if args.json:
+        print(json.dumps(plan_record(plan, planner, query=query)))
+    else:
+        print("\n".join(plan_lines(plan, planner)))
+    return EXIT_FOUND
+
+
+def _anytime(args, planner, start, goal, heuristic, query) -> int:
+    if args.epsilon is None:
+        schedule = ANYTIME_EPSILONS
+        how = "the default schedule; --epsilon E starts it at E"
+    else:
+        schedule = (args.epsilon, *(e for e in ANYTIME_EPSILONS if e < args.epsilon))
+        how = f"from --epsilon {args.epsilon:g}"
+    plans = planner.plan_anytime(
+        start.state,
+        goal.state,
+        epsilons=schedule,
+        beta=args.beta,
+        time_budget=args.anytime,
+        max_expansions=args.max_expansions,
+        heuristic=heuristic,
+    )
+    improvements = [
+        {
+            "epsilon": p.epsilon,
+            "cost_m": p.cost,
+            "bound": bound,
+            "expansions": p.expansions,
+            "time_s": p.plan_time_s,
+        }
+        for p, bound in plans
+    ]
+    plan = plans[-1][0]
+    if args.json:
+        query["anytime_s"] = args.anytime
+        query["epsilons"] = list(schedule)
+        print(json.dumps(plan_record(plan, planner, query=query, improvements=improvements)))
+        return EXIT_FOUND
+    print(
+        f"anytime: weighted A* with epsilon {', '.join(f'{e:g}' for e in schedule)} in turn "
+        f"({how}), each search pruned by the best plan so far, for up to {args.anytime:g} s"
+    )
+    if args.beta < 1.0:
+        print(f"  (beta {args.beta:g} < 1 voids the suboptimality bound; --beta 1 keeps it)")
+    for imp in improvements:
+        b = "n/a" if imp["bound"] is None else f"{imp['bound']:g}"
+        print(
+            f"  epsilon {imp['epsilon']:g}: cost {fmt(imp['cost_m'] * 1e3)} mm, bound {b}, "
+            f"{imp['expansions']} expansions, at {imp['time_s'] * 1e3:.2f} ms"
+        )
+    print("\n".join(plan_lines(plan, planner)))
+    return EXIT_FOUND
+
+
+def _compare(args, planner, start, goal, epsilon, query) -> int:
+    from ihmkit.search import HEURISTICS
+
+    heuristics = HEURISTICS if args.heuristic is None else (args.heuristic,)
+    lat = planner.lattice
+    s, g = lat.index(start.state), lat.index(goal.state)
+    rows, notes = [], []
+    for heuristic in heuristics:
+        group = []
+        for name, eps, beta in COMPARE:
+            e = epsilon if eps == "eps" else eps
+            b = args.beta if beta == "beta" else 1.0
+            plan = planner.plan(
+                start.state,
+                goal.state,
+                epsilon=e,
+                beta=b,
+                max_expansions=args.max_expansions,
+                time_budget=args.time_budget,
+                heuristic=heuristic,
+            )
+            group.append((heuristic, name, e, b, plan))
+        h0 = lat.heuristic_table(g, heuristic)[s] * lat.resolution
+        notes.append(_compare_note(heuristic, h0, group, epsilon, args.beta))
+        rows += group
+    if args.json:
+        searches = [{"search": n, **plan_record(p, planner)} for _, n, _, _, p in rows]
+        for entry in searches:
+            entry.pop("conventions")
+        print(
+            json.dumps(
+                clean(
                     {
-                        "found": False,
-                        "reason": err.reason,
-                        "error": str(err),
-                        "expansions": err.expansions,
+                        "found": True,
+                        "error": None,
+                        "query": query,
+                        "searches": searches,
+                        "notes": notes,
+                        "conventions": plan_record(rows[0][4], planner)["conventions"],
+                        "exit_code": EXIT_FOUND,
                     }
                 )
             )
-            return 1
-        raise
-    if args.json:
-        out = plan.to_dict()
-        if improvements is not None:
-            out["improvements"] = improvements
-        print(json.dumps(out))
-        return 0
-    for imp in improvements or ():
-        b = "n/a" if imp["bound"] is None else f"{imp['bound']:g}"
-        print(
-            f"eps {imp['epsilon']:g}: cost {imp['cost']:.4f} m, bound {b}, "
-            f"{imp['expansions']} expansions, at {imp['time_s'] * 1e3:.2f} ms"
         )
-    print(_summary(plan))
-    return 0
-
-
-def _compare(args, planner, start, goal) -> int:
-    rows = []
-    for name, eps, beta in COMPARE:
-        e = args.epsilon if eps == "eps" else eps
-        b = args.beta if beta == "beta" else 1.0
-        plan = planner.plan(
-            start,
-            goal,
-            epsilon=e,
-            beta=b,
-            max_expansions=args.max_expansions,
-            time_budget=args.time_budget,
-        )
-        rows.append((name, e, b, plan))
-    if args.json:
-        print(json.dumps([{"search": n, **p.to_dict()} for n, _, _, p in rows]))
     else:
+        print("four searches per heuristic, as in the VF paper's Fig. 3 (lengths in mm):")
         print(
-            f"{'search':<15}{'epsilon':>8}{'beta':>6}{'expansions':>12}{'switches':>10}"
-            f"{'path (cm)':>11}{'cost (m)':>10}{'time (ms)':>11}"
+            f"{'heuristic':<11}{'search':<15}{'epsilon':>8}{'beta':>6}{'expansions':>12}"
+            f"{'switches':>10}{'path (mm)':>11}{'cost (mm)':>11}{'time (ms)':>11}"
         )
-        for name, e, b, p in rows:
+        for heuristic, name, e, b, p in rows:
             print(
-                f"{name:<15}{e:>8g}{b:>6g}{p.expansions:>12}{p.switches:>10}"
-                f"{p.path_length_m * 100:>11.2f}{p.cost:>10.4f}{p.plan_time_s * 1e3:>11.2f}"
+                f"{heuristic:<11}{name:<15}{e:>8g}{b:>6g}{p.expansions:>12}{p.switches:>10}"
+                f"{fmt(p.path_length_m * 1e3):>11}{fmt(p.cost * 1e3):>11}"
+                f"{p.plan_time_s * 1e3:>11.2f}"
             )
+        for note in notes:
+            print(note)
     if args.plot:
         _plot(args.plot, rows)
         print(f"wrote {args.plot}", file=sys.stderr)
-    return 0
+    return EXIT_FOUND
+
+
+def _compare_note(heuristic, h0, group, epsilon, beta) -> str:
+    """What the four searches of one heuristic show, from their numbers."""
+    plain, parent, weighted, both = (row[4] for row in group)
+    best = plain.cost  # epsilon = beta = 1 with an admissible, consistent h: optimal
+    share = h0 / best if best > 0 else 1.0
+    saved = 1.0 - weighted.expansions / plain.expansions if plain.expansions else 0.0
+    head = (
+        f"{heuristic}: h(start) {fmt(h0 * 1e3)} mm is {share:.0%} of the optimal cost "
+        f"{fmt(best * 1e3)} mm; epsilon {epsilon:g} takes plain A* from {plain.expansions} "
+        f"to {weighted.expansions} expansions"
+    )
+    if saved < 0.1:
+        head += (
+            f" ({-saved:+.0%}): a heuristic this close to exact leaves epsilon nothing to save"
+            if saved < 0
+            else f" ({-saved:.0%}): a heuristic this close to exact leaves epsilon nothing to save"
+        )
+    else:
+        head += f" ({-saved:.0%}), as in Fig. 3-c"
+    head += (
+        f"; beta {beta:g} takes switches from {plain.switches} to {parent.switches} "
+        f"(plain), {weighted.switches} to {both.switches} (weighted)"
+    )
+    return head
 
 
 def _plot(path, rows):
@@ -184,25 +403,28 @@ def _plot(path, rows):
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError as err:  # pragma: no cover - depends on the environment
-        from ihmkit.errors import ConfigurationError
+        from ihmkit.errors import MissingDependencyError
 
-        raise ConfigurationError("--plot needs matplotlib: pip install 'ihmkit[plot]'") from err
-    fig, axes = plt.subplots(2, 2, figsize=(9, 8), sharex=True, sharey=True)
-    for ax, (name, e, b, plan) in zip(axes.ravel(), rows, strict=True):
-        dl = [s.d_left * 100 for s in plan.states]
-        dr = [s.d_right * 100 for s in plan.states]
+        raise MissingDependencyError("--plot needs matplotlib: pip install 'ihmkit[plot]'") from err
+    n_rows = max(1, len(rows) // 4)
+    fig, axes = plt.subplots(
+        n_rows, 4, figsize=(16, 4 * n_rows), sharex=True, sharey=True, squeeze=False
+    )
+    for ax, (heuristic, name, e, b, plan) in zip(axes.ravel(), rows, strict=True):
+        dl = [s.d_left * 1e3 for s in plan.states]
+        dr = [s.d_right * 1e3 for s in plan.states]
         ax.plot(dl, dr, "-", lw=1.5)
         turns = [i for i, a in enumerate(plan.actions) if a.startswith("rotate")]
         ax.plot([dl[i] for i in turns], [dr[i] for i in turns], "o", label="rotation starts")
         ax.plot(dl[0], dr[0], "gs", label="start")
         ax.plot(dl[-1], dr[-1], "r*", ms=12, label="goal")
         ax.set_title(
-            f"{name} (eps {e:g}, beta {b:g})\n{plan.expansions} expansions, "
+            f"{heuristic}: {name} (eps {e:g}, beta {b:g})\n{plan.expansions} expansions, "
             f"{plan.switches} switches",
             fontsize=9,
         )
-        ax.set_xlabel("d_L (cm)")
-        ax.set_ylabel("d_R (cm)")
+        ax.set_xlabel("d_L (mm)")
+        ax.set_ylabel("d_R (mm)")
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
@@ -220,17 +442,42 @@ def _run_demo(args) -> int:
     """Plan the lab's query on the simulated hand and report it."""
     ns = argparse.Namespace(**LAB_QUERY, resolution=0.001)
     planner, start, goal = _setup(ns)
-    plan = planner.plan(start, goal, epsilon=2.0, beta=0.1)
+    plan = planner.plan(start.state, goal.state, epsilon=2.0, beta=0.1)
     if args.json:
-        print(json.dumps(plan.to_dict()))
+        print(json.dumps(plan_record(plan, planner)))
         return 0
     print("ihmkit demo: variable-friction hand, 2 cm square, the lab's planner query")
-    print(
-        f"start {LAB_QUERY['start']}  ->  goal {LAB_QUERY['goal']}  "
-        "(d_L, d_R in m, orientation in deg)"
-    )
-    print(_summary(plan))
+    print("\n".join(query_lines(LAB_QUERY["object"], start, goal)))
+    print("\n".join(plan_lines(plan, planner)))
     return 0
+
+
+_EPILOG = f"""\
+frames: --start and --goal give the object's orientation relative to the left finger
+(deg; one value per face, e.g. -180, 90, 0, -90 for a square; values are read modulo
+360 and the understood state is echoed). Via points print it beside the object's pose
+in the hand frame (left finger joint at the origin, x towards the right joint, angles
+counter-clockwise positive).
+
+rotations: {ROTATION_NAMES}
+
+cost: {COST}.
+
+switching offset: the same (d_L, d_R, face) gives two poses, flat on the left and flat
+on the right finger, so the modelled object jumps at a friction switch (up to about
+3.5 mm for a 2 cm square, 7.0 mm for 2.5 cm, 14.4 mm for 3.3 cm); each plan reports
+its jumps, which its path length leaves out.
+
+heuristics: turns (default) = the turns' cost the cheaper way round the faces plus the
+slides left after their displacement, exact on most nodes, so epsilon has little to
+save; manhattan = the VF paper's |d_L - g_L| + |d_R - g_R|, which ignores turns, so
+epsilon and beta show Fig. 3's effects. Both are admissible.
+
+output: lengths in mm and angles in deg (text); SI units with --json (m, rad, s).
+exit codes: {"; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())}.
+With --json every outcome is one JSON object on stdout with "found" and "error"
+(null, or {{"type", "message"}}).
+"""
 
 
 def register(sub) -> None:
@@ -238,7 +485,9 @@ def register(sub) -> None:
         "plan",
         help="plan a VF-hand manipulation (weighted A* with the parent-action heuristic)",
         description="Plan friction-mode actions that take a grasped object from a start to a "
-        "goal state (lengths in m, orientations in degrees relative to the left finger).",
+        "goal state (input lengths in m, orientations in degrees relative to the left finger).",
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
         "--object",
@@ -246,39 +495,72 @@ def register(sub) -> None:
         help="square:S, rectangle:WxH or hexagon:S in metres (default %(default)s)",
     )
     p.add_argument(
-        "--start", default=LAB_QUERY["start"], help="d_left,d_right,deg (default %(default)s)"
+        "--start",
+        default=None,
+        help=f"d_left,d_right,deg: m, m, deg relative to the left finger (default "
+        f"{LAB_QUERY['start']}, the lab's query for {LAB_QUERY['object']}); a leading "
+        "minus sign is fine (--start -0.1,...)",
     )
     p.add_argument(
-        "--goal", default=LAB_QUERY["goal"], help="d_left,d_right,deg (default %(default)s)"
+        "--goal",
+        default=None,
+        help=f"d_left,d_right,deg as --start (default {LAB_QUERY['goal']})",
     )
-    p.add_argument("--epsilon", type=float, default=2.0, help="heuristic weight, >= 1 (default 2)")
+    p.add_argument(
+        "--epsilon",
+        type=float,
+        default=None,
+        help="heuristic weight, >= 1 (Eq. 6; default 2); with --anytime the first weight "
+        "of the schedule",
+    )
     p.add_argument(
         "--beta", type=float, default=0.1, help="parent-action discount, (0, 1] (default 0.1)"
     )
     p.add_argument(
+        "--heuristic",
+        choices=("turns", "manhattan"),
+        default=None,
+        help="turns (default) or manhattan (the paper's); --compare runs both unless given",
+    )
+    p.add_argument(
         "--resolution", type=float, default=0.001, help="lattice spacing, m (default 0.001)"
     )
-    p.add_argument("--max-expansions", type=int, default=None, help="stop after N expansions")
-    p.add_argument("--time-budget", type=float, default=None, help="stop after S seconds")
+    p.add_argument(
+        "--max-expansions",
+        type=int,
+        default=None,
+        help="stop after N expansions (with --anytime: N per search)",
+    )
+    p.add_argument(
+        "--time-budget",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds; the clock is read every 256 expansions, so a search "
+        "may overrun S by up to 256 expansions",
+    )
     p.add_argument(
         "--anytime",
         type=float,
         default=None,
         metavar="S",
-        help="anytime mode: improve the plan for S seconds and print each improvement",
+        help="anytime mode: weighted A* with epsilon 5, 3, 2, 1.5, 1.2, 1 in turn (from "
+        "--epsilon if given), each pruned by the best plan so far, for up to S seconds; "
+        "prints each improvement",
     )
     p.add_argument(
         "--snap-rotations",
         action="store_true",
         help="round turns that are not multiples of the resolution to the lattice",
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     p.add_argument(
         "--compare",
         action="store_true",
-        help="plan four ways (plain, parent-action, weighted, both) as in Fig. 3",
+        help="plan four ways (plain, parent-action, weighted, both) as in Fig. 3, with each "
+        "heuristic",
     )
-    p.add_argument("--plot", metavar="FILE.png", help="with --compare: draw the four paths")
+    p.add_argument("--plot", metavar="FILE.png", help="with --compare: draw the paths")
     p.set_defaults(handler=_run_plan)
 
     d = sub.add_parser(

@@ -441,7 +441,7 @@ class Plan:
             "cost_m": self.cost,
             "expansions": self.expansions,
             "switches": self.switches,
-            "switch_jumps": [{"state": i, "offset_m": off} for i, off in self.switch_jumps],
+            "switch_jumps": [{"state_index": i, "offset_m": off} for i, off in self.switch_jumps],
             "path_length_m": self.path_length_m,
             "plan_time_s": self.plan_time_s,
             "actions": list(self.actions),
