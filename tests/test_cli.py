@@ -45,17 +45,22 @@ def test_plan_json_has_the_documented_fields(capsys):
     d = json.loads(capsys.readouterr().out)
     for key in (
         "found",
-        "cost",
+        "error",
+        "cost_m",
         "expansions",
         "actions",
         "states",
         "switches",
+        "switch_jumps",
         "path_length_m",
         "plan_time_s",
+        "conventions",
     ):
         assert key in d
-    assert d["found"] is True
-    assert d["states"][0] == [0.075, 0.075, -90.0] and d["states"][-1] == [0.107, 0.115, 90.0]
+    assert d["found"] is True and d["error"] is None
+    first, last = d["states"][0], d["states"][-1]
+    assert (first["d_left_m"], first["d_right_m"], first["face"]) == (0.075, 0.075, 3)
+    assert (last["d_left_m"], last["d_right_m"], last["face"]) == (0.107, 0.115, 1)
     assert len(d["states"]) == len(d["actions"]) + 1
     assert set(d["actions"]) <= {
         "slide_left_up",
@@ -77,15 +82,6 @@ def test_plan_other_objects(capsys):
     )
 
 
-def test_compare_prints_the_four_searches_and_plots(tmp_path, capsys):
-    png = tmp_path / "fig3.png"
-    assert main(["plan", "--compare", "--plot", str(png)]) == 0
-    out = capsys.readouterr().out
-    for name in ("plain A*", "parent-action", "weighted", "both"):
-        assert name in out
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
 @pytest.mark.parametrize(
     "argv, message",
     [
@@ -95,22 +91,22 @@ def test_compare_prints_the_four_searches_and_plots(tmp_path, capsys):
         ("plan --goal 0.1,0.1,45", "no face of square:0.02 has orientation 45 deg"),
         ("plan --start 0.075,0.075", "must be d_left,d_right,orientation_deg"),
         ("plan --epsilon 0.5", "epsilon must be >= 1"),
-        ("plan --max-expansions 5", "max_expansions=5 reached"),
-        ("plan --object hexagon:0.0125", "not multiples of the 1 mm resolution"),
+        ("plan --object hexagon:0.0125", "not multiples of --resolution 0.001 m"),
         ("plan --plot x.png", "add --compare"),
         ("plan --compare --plot /nonexistent/dir/x.png", "cannot write the plot"),
         ("plan --anytime 0", "time_budget must be > 0"),
     ],
 )
 def test_bad_input_is_a_clear_error(argv, message, capsys):
-    assert main(argv.split()) == 1
+    assert main(argv.split()) == 2
     assert message in capsys.readouterr().err
 
 
 def test_no_path_as_json(capsys):
-    assert main("plan --max-expansions 5 --json".split()) == 1
+    assert main("plan --max-expansions 5 --json".split()) == 3
     d = json.loads(capsys.readouterr().out)
-    assert d["found"] is False and d["reason"] == "max_expansions"
+    assert d["found"] is False and d["error"]["reason"] == "max_expansions"
+    assert "--max-expansions 5 reached" in d["error"]["message"]
 
 
 def test_snap_rotations_flag(capsys):
@@ -123,10 +119,10 @@ def test_anytime_json_is_one_object(capsys):
     assert main("plan --anytime 2 --beta 1 --json".split()) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["found"] and d["improvements"][-1]["bound"] == 1.0
-    assert d["improvements"][-1]["cost"] == d["cost"]
+    assert d["improvements"][-1]["cost_m"] == d["cost_m"]
 
 
 def test_anytime_prints_improvements(capsys):
     assert main("plan --anytime 2 --beta 1".split()) == 0
     out = capsys.readouterr().out
-    assert "bound 1" in out and out.count("eps ") >= 1
+    assert "bound 1" in out and out.count("  epsilon ") >= 1

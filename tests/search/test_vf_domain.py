@@ -417,7 +417,7 @@ def test_manhattan_lattice_search_matches_the_generic_core(planner, rng, eps, be
     from ihmkit.search import search
 
     lat = planner.lattice
-    for start, goal, a, b in _random_queries(planner, rng, 12):
+    for start, goal, a, _ in _random_queries(planner, rng, 12):
         generic = search(planner.problem(goal, "manhattan"), a, epsilon=eps, beta=beta)
         try:
             plan = planner.plan(start, goal, epsilon=eps, beta=beta, heuristic="manhattan")
