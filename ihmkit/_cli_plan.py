@@ -12,6 +12,7 @@ import argparse
 import json
 import math
 import sys
+import textwrap
 
 from ihmkit._cli_report import (
     COST,
@@ -363,7 +364,7 @@ def _compare(args, planner, start, goal, epsilon, query) -> int:
                 f"{p.plan_time_s * 1e3:>11.2f}"
             )
         for note in notes:
-            print(note)
+            print("\n".join(textwrap.wrap(note, 96, subsequent_indent="  ")))
     if args.plot:
         _plot(args.plot, rows)
         print(f"wrote {args.plot}", file=sys.stderr)
@@ -465,8 +466,8 @@ cost: {COST}.
 
 switching offset: the same (d_L, d_R, face) gives two poses, flat on the left and flat
 on the right finger, so the modelled object jumps at a friction switch (up to about
-3.5 mm for a 2 cm square, 7.0 mm for 2.5 cm, 14.4 mm for 3.3 cm); each plan reports
-its jumps, which its path length leaves out.
+3.5 mm for a 2 cm square, 7.0 mm for 2.5 cm and 14.3 mm for 3.3 cm on the 1 mm
+lattice); each plan reports its jumps, which its path length leaves out.
 
 heuristics: turns (default) = the turns' cost the cheaper way round the faces plus the
 slides left after their displacement, exact on most nodes, so epsilon has little to
@@ -484,8 +485,8 @@ def register(sub) -> None:
     p = sub.add_parser(
         "plan",
         help="plan a VF-hand manipulation (weighted A* with the parent-action heuristic)",
-        description="Plan friction-mode actions that take a grasped object from a start to a "
-        "goal state (input lengths in m, orientations in degrees relative to the left finger).",
+        description="Plan friction-mode actions that take a grasped object from a start to a\n"
+        "goal state (input lengths in m, orientations in deg relative to the left finger).",
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -133,17 +133,17 @@ class Target:
             text += f"; {typed} typed, read as {_deg(self.orientation)}"
         text += ")"
         if self.default:
-            text += f"  [default: --{self.label} not given]"
+            text += " [default]"
         return text
 
 
 def query_lines(object_spec: str, start: Target, goal: Target) -> list[str]:
     """What the command understood: object, start and goal (mm, deg)."""
-    return [
-        f"query: {object_spec} (lengths in mm, angles in deg)",
-        start.line(),
-        goal.line(),
-    ]
+    lines = [f"query: {object_spec} (lengths in mm, angles in deg)", start.line(), goal.line()]
+    given = [t.label for t in (start, goal) if t.default]
+    if given:
+        lines.append(f"  [default]: --{' and --'.join(given)} not given, the lab's query")
+    return lines
 
 
 def _turn_costs_mm(planner) -> list[float]:
@@ -193,9 +193,11 @@ def plan_lines(plan, planner) -> list[str]:
             f"{_deg(v.pose.theta, 1, signed=False):>8}"
         )
     if any(a.startswith("rotate") for a in plan.actions):
-        turn_deg = sorted({fmt(math.degrees(a), 1) for a in planner.grasp.faces.exterior_at_p1})
+        turn_deg = sorted(
+            {_deg(a, 1).rstrip("0").rstrip(".") for a in planner.grasp.faces.exterior_at_p1}
+        )
         names = ROTATION_NAMES.replace(
-            "(+90 deg for a square)", f"(+{' or +'.join(turn_deg)} deg for this object)"
+            "(+90 deg for a square)", f"({' or '.join(turn_deg)} deg for this object)"
         )
         lines += textwrap.wrap(f"rotations: {names}", 96, subsequent_indent="  ")
     return lines

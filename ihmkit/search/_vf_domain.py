@@ -40,7 +40,7 @@ the hand frame (counter-clockwise positive); ``rotate_ccw`` is its inverse.
 The switching offset: one ``(d_L, d_R, face)`` gives two poses, flat on the left
 and flat on the right finger, so the modelled object jumps at a switch between them
 (:attr:`VFLattice.switch_offsets`; up to about 3.5 mm for a 2 cm square, 7.0 mm for
-2.5 cm and 14.4 mm for 3.3 cm on the 1 mm lattice). :class:`Plan` lists its jumps;
+2.5 cm and 14.3 mm for 3.3 cm on the 1 mm lattice). :class:`Plan` lists its jumps;
 its path length leaves them out.
 """
 
@@ -481,7 +481,7 @@ class VFPlanner:
     lattice state. If the last action holds the object on the other finger than the
     pose was computed for, the model's pose there differs by the switching offset
     (:attr:`VFLattice.switch_offsets`: up to about 3.5 mm for a 2 cm square, 7.0 mm for
-    2.5 cm, 14.4 mm for 3.3 cm); the closed loop removes it.
+    2.5 cm, 14.3 mm for 3.3 cm); the closed loop removes it.
     """
 
     def __init__(
