@@ -93,6 +93,34 @@ def test_throughput_ihmkit(benchmark, planner):
         benchmark.extra_info["expansions_per_s"] = res.expansions / benchmark.stats.stats.mean
 
 
+@pytest.mark.benchmark(group="throughput-detour-manhattan")
+def test_throughput_manhattan(benchmark, planner):
+    """The paper's Manhattan heuristic on the detour query: an optimal search that
+    expands several times more nodes than with the turns heuristic."""
+    start, goal = QUERIES["detour"]
+    lat = planner.lattice
+    s, g = lat.index(start), lat.index(goal)
+    h = lat.heuristic_table(g, "manhattan")
+    res = benchmark(lat.searcher.run, s, g, h, epsilon=1.0, beta=1.0)
+    assert res.found
+    check_path(planner, res)
+    ours = planner.plan(start, goal, epsilon=1.0, beta=1.0)
+    assert math.isclose(res.cost * lat.resolution, ours.cost, abs_tol=1e-9)  # both optimal
+    benchmark.extra_info["expansions"] = res.expansions
+    if benchmark.stats is not None:
+        benchmark.extra_info["expansions_per_s"] = res.expansions / benchmark.stats.stats.mean
+
+
+@pytest.mark.benchmark(group="plan-query-manhattan")
+def test_ms_per_query_manhattan(benchmark, planner):
+    """The detour query planned as the lab did (epsilon 2, beta 0.1), Manhattan heuristic."""
+    start, goal = QUERIES["detour"]
+    plan = benchmark(planner.plan, start, goal, epsilon=2.0, beta=0.1, heuristic="manhattan")
+    check_plan(planner, plan, start, goal)
+    benchmark.extra_info["expansions"] = plan.expansions
+    benchmark.extra_info["switches"] = plan.switches
+
+
 @pytest.mark.benchmark(group="throughput-detour")
 def test_throughput_generic_core(benchmark, planner):
     s, g, h = _search_inputs(planner, "detour")

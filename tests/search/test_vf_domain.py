@@ -486,3 +486,33 @@ def test_plan_lists_its_switching_jumps(square):
         pa, pb = square.pose(a, side), square.pose(b, side)
         moved += math.hypot(pb.x - pa.x, pb.y - pa.y)
     assert plan.path_length_m == pytest.approx(moved)
+
+
+def test_figure_3_effects_with_the_papers_heuristic(square):
+    """With the paper's Manhattan heuristic, on 40 fixed random queries, Fig. 3's four
+    panels: the discount gives fewer switches but more expansions (b), weighting fewer
+    expansions (c), both together fewer switches and fewer expansions than plain A* (d)."""
+    planner = VFPlanner(square)
+    lat = planner.lattice
+    nodes = np.flatnonzero(lat.feasible.ravel())
+    fixed = np.random.default_rng(3)
+    runs = {}
+    while len(runs.get((1.0, 1.0), ())) < 40:
+        start, goal = (lat.state(int(x)) for x in fixed.choice(nodes, 2, replace=False))
+        try:
+            plans = {
+                (eps, beta): planner.plan(
+                    start, goal, epsilon=eps, beta=beta, heuristic="manhattan"
+                )
+                for eps, beta in [(1.0, 1.0), (1.0, 0.1), (2.0, 1.0), (2.0, 0.1)]
+            }
+        except NoPathError:
+            continue
+        for key, plan in plans.items():
+            runs.setdefault(key, []).append((plan.switches, plan.expansions))
+    switches = {key: np.mean([r[0] for r in v]) for key, v in runs.items()}
+    expansions = {key: np.mean([r[1] for r in v]) for key, v in runs.items()}
+    plain, parent, weighted, both = (1.0, 1.0), (1.0, 0.1), (2.0, 1.0), (2.0, 0.1)
+    assert switches[parent] < switches[plain] and expansions[parent] > expansions[plain]
+    assert expansions[weighted] < 0.85 * expansions[plain]
+    assert switches[both] < switches[plain] and expansions[both] < expansions[plain]
