@@ -163,7 +163,7 @@ def plan_lines(plan, planner) -> list[str]:
             f"{_mm(sum(jumps))} mm in all (largest {_mm(max(jumps))} mm)"
         )
     else:
-        jump_text = "no switching jumps"
+        jump_text = "has no switching jumps"
     lines = [
         f"plan: {len(plan.actions)} steps, {plan.switches} friction switches, "
         f"{plan.expansions} expansions in {plan.plan_time_s * 1e3:.2f} ms "
