@@ -123,7 +123,7 @@ def _target(args, planner, label: str) -> Target:
 def _check_turns_fit(grasp, resolution: float) -> None:
     """Refuse, in the command line's words, turns that do not fit the lattice."""
     from ihmkit.errors import ConfigurationError
-    from ihmkit.search import VFLattice
+    from ihmkit.search import MAX_NODES, VFLattice
 
     error = VFLattice.turn_snap_error(grasp, resolution)
     if error <= 1e-6 * resolution:
@@ -134,7 +134,7 @@ def _check_turns_fit(grasp, resolution: float) -> None:
         resolution / n
         for n in range(2, 11)
         if VFLattice.turn_snap_error(grasp, resolution / n) <= 1e-6 * resolution / n
-        and grasp.n_faces * ((hi - lo) * n / resolution + 1) ** 2 <= 400_000
+        and grasp.n_faces * ((hi - lo) * n / resolution + 1) ** 2 <= MAX_NODES
     ]
     hint = f" (e.g. --resolution {fits[0]:g})" if fits else ""
     raise ConfigurationError(

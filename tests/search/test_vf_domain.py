@@ -516,3 +516,16 @@ def test_figure_3_effects_with_the_papers_heuristic(square):
     assert switches[parent] < switches[plain] and expansions[parent] > expansions[plain]
     assert expansions[weighted] < 0.85 * expansions[plain]
     assert switches[both] < switches[plain] and expansions[both] < expansions[plain]
+
+
+def test_anytime_limits_say_which(square):
+    """plan_anytime passes max_expansions to every round and names the limit it hit."""
+    planner = VFPlanner(square)
+    start, goal = FingerSpaceState(0.094, 0.092, 1), FingerSpaceState(0.107, 0.068, 3)
+    with pytest.raises(NoPathError, match="max_expansions=3") as info:
+        planner.plan_anytime(start, goal, max_expansions=3, time_budget=10.0)
+    assert info.value.reason == "max_expansions" and info.value.expansions == 3 * 6
+    plans = planner.plan_anytime(start, goal, heuristic="manhattan", time_budget=10.0)
+    assert plans[-1][1] == 1.0 and plans[-1][0].heuristic == "manhattan"
+    best = planner.plan(start, goal, epsilon=1.0, beta=1.0)
+    assert plans[-1][0].cost == pytest.approx(best.cost)
