@@ -12,6 +12,7 @@ import argparse
 import json
 import math
 import sys
+import textwrap
 
 from ihmkit._cli_report import (
     COST,
@@ -315,7 +316,7 @@ def _run_demo(args) -> int:
     return 0
 
 
-_EPILOG = f"""\
+_EPILOG_TEXT = f"""\
 frames: --start and --goal give the object's orientation relative to the left finger
 (deg; one value per face, e.g. -180, 90, 0, -90 for a square; values are read modulo
 360 and the understood state is echoed). Via points print it beside the object's pose
@@ -337,10 +338,15 @@ save; manhattan = the VF paper's |d_L - g_L| + |d_R - g_R|, which ignores turns,
 epsilon and beta show Fig. 3's effects. Both are admissible.
 
 output: lengths in mm and angles in deg (text); SI units with --json (m, rad, s).
+
 exit codes: {"; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())}.
+
 With --json every outcome is one JSON object on stdout with "found" and "error"
 (null, or {{"type", "message"}}).
 """
+_EPILOG = "\n\n".join(
+    textwrap.fill(" ".join(paragraph.split()), 88) for paragraph in _EPILOG_TEXT.split("\n\n")
+)
 
 
 def register(sub) -> None:
