@@ -33,7 +33,7 @@ def test_vf_hand_check_on_emulated_hardware(tmp_path, monkeypatch, capsys):
     """--real with the real drivers: DynamixelBus + dynamixel-sdk against the servo
     emulator, SerialBoard against the board emulator, ArucoPoseSource on a video."""
     cv2 = pytest.importorskip("cv2")
-    from ihmkit.hw.board_emulator import BoardEmulator
+    from ihmkit.hw.board import BoardEmulator
     from ihmkit.hw.dxl_emulator import DxlEmulator
 
     from .hw.test_camera import CAMERA_TO_HAND, HEIGHT, INTRINSICS, MARKER, WIDTH, render
@@ -81,3 +81,16 @@ def test_vf_hand_check_on_emulated_hardware(tmp_path, monkeypatch, capsys):
     # the fingers followed the loop's goals through the real SDK and the emulator
     last = ticks_logged[-1]
     assert abs(last["positions"]["left"] - math.radians(110)) < math.radians(10)
+
+
+def test_board_check_example_runs_on_the_emulator(capsys):
+    pytest.importorskip("serial")
+    spec = importlib.util.spec_from_file_location(
+        "board_check", EXAMPLES / "firmware" / "board_check.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--emulate", "--gripper", "--switch-time", "0.01"]) == 0
+    out = capsys.readouterr().out
+    assert "board: ihmkit_board 1.0.0" in out
+    assert "surfaces: left high, right high" in out

@@ -19,8 +19,7 @@ import contextlib
 import statistics
 import time
 
-from ihmkit.hw.board import SerialBoard
-from ihmkit.hw.board_emulator import BoardEmulator
+from ihmkit.hw.board import BoardEmulator, SerialBoard
 from ihmkit.state import Finger, Friction
 
 

@@ -12,7 +12,7 @@ name                   module
 ``SerialBoard``        :mod:`ihmkit.hw.board` (friction surfaces, parallel gripper)
 ``ArucoPoseSource``    :mod:`ihmkit.hw.camera`
 ``DxlEmulator``        :mod:`ihmkit.hw.dxl_emulator` (servos on a pty, real packets)
-``BoardEmulator``      :mod:`ihmkit.hw.board_emulator` (the board firmware on a pty)
+``BoardEmulator``      :mod:`ihmkit.hw.board.emulator` (the board firmware on a pty)
 ``Fake*``              :mod:`ihmkit.hw.fakes` (in-memory, with fault injection)
 ``SimulatedHand``      :mod:`ihmkit.hw.sim` (fakes + plant + simulated clock)
 ``EndPolicy`` ...      :mod:`ihmkit.hw.safety` (end policies, watchdog, run log)
@@ -40,7 +40,8 @@ _LAZY = {
     "ArucoSetup": "camera",
     "CameraIntrinsics": "camera",
     "DxlEmulator": "dxl_emulator",
-    "BoardEmulator": "board_emulator",
+    "BoardEmulator": "board",
+    "BoardOptions": "board",
     "FakeServoBus": "fakes",
     "FakeFrictionBoard": "fakes",
     "FakeGripper": "fakes",

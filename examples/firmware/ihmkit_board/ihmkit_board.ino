@@ -1,6 +1,6 @@
 // ihmkit_board: friction-surface switch (and optional parallel gripper) firmware.
 //
-// Speaks the ihmkit board line protocol (ihmkit/hw/board_protocol.py, table in
+// Speaks the ihmkit board line protocol (ihmkit/hw/board/protocol.py, table in
 // ../README.md) at 57600 baud, 8N1, on the USB serial port of an Arduino-class
 // board (Uno, Nano, Leonardo, Mega...). Every line, both ways:
 //
@@ -29,7 +29,7 @@
 #endif
 
 #define BAUD 57600
-#define MAX_LINE 64  // bytes including the '\n'; must match board_protocol.MAX_LINE
+#define MAX_LINE 64  // bytes including the '\n'; must match ihmkit.hw.board.protocol.MAX_LINE
 
 #define PIN_SERVO_LEFT 9
 #define PIN_SERVO_RIGHT 10

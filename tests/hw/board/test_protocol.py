@@ -3,7 +3,7 @@
 import pytest
 
 from ihmkit.errors import ChecksumError, ConfigurationError, PacketError
-from ihmkit.hw import board_protocol as bp
+from ihmkit.hw.board import protocol as bp
 from ihmkit.state import Finger, Friction
 
 
@@ -182,3 +182,46 @@ def test_error_code_of_non_error_frame():
     with pytest.raises(PacketError):
         bp.Frame(1, "OK").error_code()
     assert bp.ErrorCode.CHECKSUM.retryable and not bp.ErrorCode.RANGE.retryable
+
+
+def test_find_frame_skips_junk_before_a_line():
+    line = bp.encode_ok(17, 42100, -3000)
+    for junk in [b"", b"17 OK 4", b"\x00\xff", b"0 READY x", b"x" * 100, b"255 ", b"9", b"1"]:
+        assert bp.find_frame(junk + line, seqs={17}) == bp.decode_frame(line)
+    ready = bp.encode_ready(bp.BoardIdentity("ihmkit_board", "1.0.0", "EMU00001"))
+    assert bp.find_frame(b"\x81\xa0bootloader v2 " + ready, seqs={0}).is_ready
+    with pytest.raises(ChecksumError):  # a tail with a seq nobody waits for does not count
+        bp.find_frame(b"junk" + line, seqs={16, 0})
+
+
+def test_find_frame_catches_every_single_bit_flip():
+    """Searching for a frame within a line does not weaken the CRC's check."""
+    replies = {17: bp.encode_ok(17, 42100, -3000), 203: bp.encode_ok(203, "F", "L", "H")}
+    for seq, line in replies.items():
+        for i in range(len(line) - 1):
+            for bit in range(7):
+                bad = bytearray(line)
+                bad[i] ^= 1 << bit
+                if b"\n" in bad[:-1]:
+                    continue  # a flip into a line end makes two lines, each checked alone
+                with pytest.raises((ChecksumError, PacketError)):
+                    bp.find_frame(bytes(bad), seqs={seq, 0})
+
+
+def test_find_frame_only_takes_board_words_from_a_tail():
+    # "4 0 *CC" would be a well-formed frame with the word "0": not a board word.
+    body = b"4 0"
+    tail = body + b" *" + f"{bp.crc8(body):02X}".encode() + b"\n"
+    with pytest.raises((ChecksumError, PacketError)):
+        bp.find_frame(b"12 OK 5000x" + tail, seqs={4})
+    assert bp.find_frame(tail, seqs={4}).word == "0"  # a whole line is decoded as it is
+    assert bp.find_frame(b"12 OK 5000x" + tail, seqs={4}, words={"0"}).word == "0"
+
+
+def test_find_frame_reports_like_decode_frame():
+    with pytest.raises(ChecksumError):
+        bp.find_frame(b"1 PING *00\n", seqs={1})
+    with pytest.raises(PacketError, match="exceeds"):
+        bp.find_frame(b"x" * 100 + b"\n", seqs={1})
+    with pytest.raises(ConfigurationError):
+        bp.find_frame("1 PING *F7\n", seqs={1})

@@ -6,6 +6,9 @@ that closing the port does not drop DTR, and maps a failed open to the error a u
 act on (no permission, no such device, port busy). The port lister and the lookups of
 an adapter by its USB serial number are here too. ``pyserial`` is imported only when a
 port is opened or listed. Re-exported by :mod:`ihmkit.hw.board`.
+
+The platform's behaviour is a parameter (``posix_tty``, detected by default), so tests
+of the Windows path run anywhere without patching a module global.
 """
 
 from __future__ import annotations
@@ -19,32 +22,40 @@ from typing import Any
 from ihmkit._optional import require
 from ihmkit._validation import check_scalar
 from ihmkit.errors import CommunicationError, DisconnectedError, PortBusyError
+from ihmkit.hw.board._transport import POLL
+from ihmkit.hw.board.protocol import DEFAULT_BAUDRATE
 
-__all__ = ["open_serial_port", "DEFAULT_BAUDRATE", "WRITE_TIMEOUT"]
-
-DEFAULT_BAUDRATE = 57600
-_POLL = 0.005  # s: the port's read timeout, i.e. the granularity of our deadlines
+__all__ = [
+    "open_serial_port",
+    "DEFAULT_BAUDRATE",
+    "WRITE_TIMEOUT",
+    "PortLister",
+    "POSIX_TTY",
+    "default_port_lister",
+    "serial_number_of",
+    "find_device",
+]
 
 PortLister = Callable[[], Iterable[Any]]
 """Returns objects with ``.device`` and ``.serial_number`` (``serial.tools.list_ports``)."""
 
 
-def _default_port_lister() -> Iterable[Any]:
+def default_port_lister() -> Iterable[Any]:
     list_ports = require("serial.tools.list_ports")
 
     return list_ports.comports()
 
 
-_POSIX_TTY = sys.platform.startswith(("linux", "darwin", "freebsd"))
+POSIX_TTY = sys.platform.startswith(("linux", "darwin", "freebsd"))
 """True where the kernel asserts DTR/RTS on open and HUPCL can be cleared (termios)."""
 
 WRITE_TIMEOUT = 0.05
 """s: longest a write may block (a board that stops reading); a line is ~11 ms of wire."""
 
 
-def _clear_hupcl(port: Any) -> None:
+def _clear_hupcl(port: Any, posix_tty: bool) -> None:
     """Clear HUPCL so that closing the port does not drop DTR (and reset the board)."""
-    if not _POSIX_TTY:
+    if not posix_tty:
         return
     import termios
 
@@ -85,6 +96,7 @@ def open_serial_port(
     rts: bool | None = None,
     write_timeout: float = WRITE_TIMEOUT,
     serial_factory: Callable[[], Any] | None = None,
+    posix_tty: bool | None = None,
 ) -> Any:
     """Open ``path`` as a ``serial.Serial`` so that at most the first open resets the board.
 
@@ -126,6 +138,10 @@ def open_serial_port(
         is a failed try of the transaction.
     serial_factory : callable, optional
         Builds the unopened port object (default ``serial.Serial``); for tests.
+    posix_tty : bool, optional
+        Whether the kernel asserts DTR/RTS on open and HUPCL can be cleared, i.e. the
+        POSIX behaviour above (default: detected, :data:`POSIX_TTY`); False gives the
+        Windows behaviour.
 
     Raises
     ------
@@ -142,20 +158,21 @@ def open_serial_port(
     port = factory()
     port.port = path
     port.baudrate = int(baudrate)
-    port.timeout = _POLL
+    posix = POSIX_TTY if posix_tty is None else bool(posix_tty)
+    port.timeout = POLL
     port.write_timeout = check_scalar("write_timeout", write_timeout, positive=True)
     port.exclusive = exclusive
-    port.dtr = _POSIX_TTY if dtr is None else bool(dtr)
-    port.rts = _POSIX_TTY if rts is None else bool(rts)
+    port.dtr = posix if dtr is None else bool(dtr)
+    port.rts = posix if rts is None else bool(rts)
     try:
         port.open()
     except (serial.SerialException, OSError) as err:
         raise _open_error(path, err) from err
-    _clear_hupcl(port)
+    _clear_hupcl(port, posix)
     return port
 
 
-def _serial_number_of(port_lister: PortLister, path: str) -> str | None:
+def serial_number_of(port_lister: PortLister, path: str) -> str | None:
     """The USB serial number ``port_lister`` reports for ``path`` (None if unknown)."""
     real = os.path.realpath(path)  # /dev/serial/by-id/... is a symlink
     try:
@@ -167,7 +184,7 @@ def _serial_number_of(port_lister: PortLister, path: str) -> str | None:
     return None
 
 
-def _find_device(port_lister: PortLister, usb_serial: str) -> str | None:
+def find_device(port_lister: PortLister, usb_serial: str) -> str | None:
     """The device path of the adapter with serial number ``usb_serial`` (None if absent)."""
     for info in port_lister():
         if getattr(info, "serial_number", None) == usb_serial:
