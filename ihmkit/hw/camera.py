@@ -25,12 +25,19 @@ OpenCV's: x right, y down in the image, z along the optical axis. The hand frame
 the one of :class:`~ihmkit.state.Pose2D` (origin at the left finger joint, +x toward
 the right joint, +y along the fingers, +z out of the palm plane).
 
+A recorded video stands in for a camera: :meth:`ArucoPoseSource.open` on a video file
+plays it through :class:`VideoFilePlayer`, one frame at each frame's own time stamp
+(or at the file's frame rate), as a camera would deliver them, not as fast as OpenCV
+decodes (hundreds of frames per second, which would leave a loop with stale poses
+after a fraction of the recording).
+
 ``cv2`` is imported when a source is built, never by ``import ihmkit``.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 from collections.abc import Callable, Mapping
@@ -49,6 +56,7 @@ __all__ = [
     "CameraIntrinsics",
     "ArucoSetup",
     "ArucoPoseSource",
+    "VideoFilePlayer",
     "check_transform",
     "marker_corners",
     "planar_pose_from_transform",
@@ -313,6 +321,111 @@ def _fuse(poses: list[Pose2D]) -> Pose2D:
     return Pose2D(x, y, theta)
 
 
+_PLAYER_NAP = 0.05  # s, longest single sleep of a player waiting for a frame's time
+
+
+class VideoFilePlayer:
+    """A recorded video played in real time: :meth:`read` returns each frame when it is due.
+
+    Frame ``k`` is due at ``start + t_k``, where ``start`` is the clock time of the
+    first :meth:`read` and ``t_k`` the frame's time stamp in the file
+    (``CAP_PROP_POS_MSEC`` after decoding it), or ``k / fps`` when the file gives no
+    increasing time stamps (or ``fps`` is given: then the file is played at ``fps``).
+    A reader that falls behind gets the next frame at once (frames are not dropped),
+    so the pose stamps stay those of the reader's clock.
+
+    Parameters
+    ----------
+    capture : VideoCapture-like
+        An opened ``cv2.VideoCapture`` of a file (``read()``, ``get()``,
+        ``release()``). The player owns it.
+    fps : float, optional
+        Play at this rate, frames/s, instead of the file's time stamps.
+    clock : callable
+        Monotonic clock, s.
+    sleep : callable
+        ``sleep(seconds)``, used to wait for a frame's time.
+
+    Raises
+    ------
+    ConfigurationError
+        If ``fps`` is not positive, or the file has neither a frame rate nor ``fps``
+        is given.
+    """
+
+    def __init__(
+        self,
+        capture: Any,
+        *,
+        fps: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        cv2 = require("cv2")
+
+        self._pos_msec = cv2.CAP_PROP_POS_MSEC
+        self._fixed_rate = fps is not None
+        if fps is None:
+            fps = float(capture.get(cv2.CAP_PROP_FPS) or 0.0)
+            if not math.isfinite(fps) or fps <= 0.0:
+                raise ConfigurationError(
+                    "the video file has no frame rate: give fps= (frames/s) to play it"
+                )
+        self.fps = check_scalar("fps", fps, positive=True)
+        self._capture = capture
+        self._clock = clock
+        self._sleep = sleep
+        self._start: float | None = None
+        self._last_t = -math.inf
+        self._released = threading.Event()
+        self.frames_read = 0
+        """Frames returned so far."""
+        self.ended = False
+        """True once the file has no more frames."""
+
+    def read(self) -> tuple[bool, np.ndarray | None]:
+        """The next frame, once it is due: ``(True, image)``, or ``(False, None)`` at the end."""
+        if self._released.is_set() or self.ended:
+            return False, None
+        ok, image = self._capture.read()
+        if not ok:
+            self.ended = True
+            return False, None
+        k = self.frames_read
+        self.frames_read += 1
+        stamp = k / self.fps
+        if not self._fixed_rate:
+            msec = float(self._capture.get(self._pos_msec))
+            if math.isfinite(msec) and msec / 1000.0 > self._last_t:
+                stamp = msec / 1000.0
+            elif k > 0:
+                stamp = self._last_t + 1.0 / self.fps
+        self._last_t = stamp
+        if self._start is None:
+            self._start = self._clock() - stamp
+        due = self._start + stamp
+        while not self._released.is_set():
+            wait = due - self._clock()
+            if wait <= 0.0:
+                break
+            self._sleep(min(wait, _PLAYER_NAP))
+        return True, image
+
+    def get(self, prop: int) -> float:
+        """A property of the underlying capture (``cv2.CAP_PROP_*``)."""
+        return self._capture.get(prop)
+
+    def release(self) -> None:
+        """Stop waiting and release the capture. Idempotent."""
+        if not self._released.is_set():
+            self._released.set()
+            self._capture.release()
+
+
+def _is_video_file(device: Any) -> bool:
+    return isinstance(device, str | os.PathLike) and os.path.isfile(device)
+
+
 class ArucoPoseSource:
     """The latest object pose from ArUco markers, as a :class:`PoseSource`.
 
@@ -373,25 +486,45 @@ class ArucoPoseSource:
         width: int | None = None,
         height: int | None = None,
         fps: float | None = None,
+        realtime: bool = True,
+        sleep: Callable[[float], None] = time.sleep,
         **kwargs: Any,
     ) -> ArucoPoseSource:
-        """Open a camera (index or path, or a video file) with ``cv2.VideoCapture``.
+        """Open a camera (index or device path) or a video file with ``cv2.VideoCapture``.
 
-        ``width``, ``height`` and ``fps`` are requested from the driver when given;
-        the calibration in ``setup`` must be for the resolution actually delivered.
-        Other keyword arguments go to the constructor.
+        For a camera, ``width``, ``height`` and ``fps`` are requested from the driver
+        when given; the calibration in ``setup`` must be for the resolution actually
+        delivered. A video file (a regular file) is played in real time by a
+        :class:`VideoFilePlayer` (at its time stamps, or at ``fps`` if given) unless
+        ``realtime`` is False, which reads it as fast as it decodes. ``sleep`` is the
+        player's; other keyword arguments (``clock``, ``max_age``) go to the
+        constructor.
 
         Raises
         ------
         DisconnectedError
-            If OpenCV cannot open ``device``.
+            If OpenCV cannot open ``device`` (the message names it).
+        ConfigurationError
+            If a video file has no frame rate and no ``fps`` is given.
         """
         cv2 = require("cv2")
 
-        capture = cv2.VideoCapture(device)
+        is_file = _is_video_file(device)
+        capture = cv2.VideoCapture(os.fspath(device) if is_file else device)
         if not capture.isOpened():
             capture.release()
-            raise DisconnectedError(f"camera {device!r} could not be opened")
+            what = "video file" if is_file else "camera"
+            raise DisconnectedError(f"{what} {device!r} could not be opened by OpenCV")
+        if is_file:
+            frames: Any = capture
+            try:
+                if realtime:
+                    clock = kwargs.get("clock", time.monotonic)
+                    frames = VideoFilePlayer(capture, fps=fps, clock=clock, sleep=sleep)
+                return cls(frames, setup, **kwargs)
+            except BaseException:
+                capture.release()
+                raise
         for prop, value in (
             (cv2.CAP_PROP_FRAME_WIDTH, width),
             (cv2.CAP_PROP_FRAME_HEIGHT, height),
@@ -449,9 +582,11 @@ class ArucoPoseSource:
             ) from cause
         age = self._clock() - latest.stamp
         if age > limit:
+            ended = getattr(self._frames, "ended", False) is True
             raise StaleFeedbackError(
                 f"object pose is {age:.3f} s old, more than the {limit:.3f} s allowed"
                 + ("" if cause is None else f" (camera thread stopped: {cause!r})")
+                + (" (the video file has ended)" if ended else "")
             ) from cause
         return latest
 

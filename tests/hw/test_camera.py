@@ -14,6 +14,7 @@ from ihmkit.hw.camera import (  # noqa: E402
     ArucoPoseSource,
     ArucoSetup,
     CameraIntrinsics,
+    VideoFilePlayer,
     check_transform,
     estimate_object_poses,
     marker_corners,
@@ -112,6 +113,10 @@ class ManualClock:
 
     def __call__(self):
         return self.now
+
+    def advance(self, seconds):
+        """A sleep on this clock."""
+        self.now += seconds
 
 
 class FrameQueue:
@@ -346,12 +351,100 @@ def test_open_reads_a_video_file(tmp_path, rng):
     for _ in range(2):
         writer.write(frame)
     writer.release()
-    with ArucoPoseSource.open(str(path), setup(), clock=ManualClock()) as source:
+    clock = ManualClock()
+    with ArucoPoseSource.open(str(path), setup(), clock=clock, sleep=clock.advance) as source:
         assert source.update()
         pose = source.latest().pose
         assert math.hypot(pose.x - x, pose.y - y) < 1e-3  # through JPEG compression
         assert source.update()
         assert not source.update()  # end of the video: no frame, no new pose
+
+
+def write_video(path, frames, fps=30.0, size=(WIDTH, HEIGHT)):
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
+    if not writer.isOpened():
+        pytest.skip("this OpenCV build cannot write MJPG video")
+    for frame in frames:
+        writer.write(frame)
+    writer.release()
+    return path
+
+
+@pytest.mark.parametrize(("file_fps", "fps"), [(30.0, None), (10.0, None), (30.0, 60.0)])
+def test_video_file_plays_at_its_frame_rate(tmp_path, file_fps, fps):
+    """Each frame is handed out at its own time (or at ``fps``), not as fast as it decodes."""
+    blank = np.zeros((48, 64, 3), np.uint8)
+    path = write_video(tmp_path / "v.avi", [blank] * 12, file_fps, (64, 48))
+    clock = ManualClock()
+    clock.now = 100.0
+    player = VideoFilePlayer(cv2.VideoCapture(str(path)), fps=fps, clock=clock, sleep=clock.advance)
+    times = []
+    while player.read()[0]:
+        times.append(clock.now - 100.0)
+    player.release()
+    rate = file_fps if fps is None else fps
+    assert times == pytest.approx([k / rate for k in range(12)], abs=1e-9)
+    assert player.ended and player.frames_read == 12
+
+
+def test_video_file_in_real_time_with_the_camera_thread(tmp_path, rng):
+    """Against the wall clock: 15 frames at 30 fps last half a second in the thread."""
+    _, hand_obj = random_object_pose(rng)
+    frame = cv2.cvtColor(render(hand_obj), cv2.COLOR_GRAY2BGR)
+    path = write_video(tmp_path / "v.avi", [frame] * 15)
+    start = time.monotonic()
+    with ArucoPoseSource.open(str(path), setup()) as source:
+        source.start()
+        while source._thread.is_alive() and source.frames_seen < 16:
+            time.sleep(0.01)
+            if time.monotonic() - start > 10.0:
+                break
+        elapsed = time.monotonic() - start
+        assert source.frames_seen >= 15
+    assert elapsed >= 14 / 30 - 0.01  # never faster than the recording
+
+
+def test_video_file_read_as_fast_as_it_decodes_on_request(tmp_path):
+    blank = np.zeros((48, 64, 3), np.uint8)
+    path = write_video(tmp_path / "v.avi", [blank] * 3, 30.0, (64, 48))
+
+    def no_sleep(seconds):  # pragma: no cover - fails the test if called
+        raise AssertionError("realtime=False must not wait")
+
+    with ArucoPoseSource.open(
+        str(path), setup(), realtime=False, clock=ManualClock(), sleep=no_sleep
+    ) as source:
+        for _ in range(3):
+            source.update()
+        assert source.frames_seen == 3
+
+
+def test_stale_pose_says_the_video_ended(tmp_path, rng):
+    _, hand_obj = random_object_pose(rng)
+    frame = cv2.cvtColor(render(hand_obj), cv2.COLOR_GRAY2BGR)
+    path = write_video(tmp_path / "v.avi", [frame])
+    clock = ManualClock()
+    with ArucoPoseSource.open(str(path), setup(), clock=clock, sleep=clock.advance) as source:
+        assert source.update() and not source.update()
+        clock.now += 1.0
+        with pytest.raises(StaleFeedbackError, match="video file has ended"):
+            source.latest(0.1)
+
+
+def test_video_without_a_frame_rate_needs_fps():
+    class NoRate:
+        def get(self, prop):
+            return 0.0
+
+    with pytest.raises(ConfigurationError, match="fps"):
+        VideoFilePlayer(NoRate())
+
+
+def test_unreadable_video_file_is_named(tmp_path):
+    path = tmp_path / "not-a-video.avi"
+    path.write_bytes(b"this is not a video")
+    with pytest.raises(DisconnectedError, match="video file .*not-a-video.avi"):
+        ArucoPoseSource.open(str(path), setup())
 
 
 def test_open_missing_camera(tmp_path):
