@@ -11,10 +11,28 @@ Usage::
     python examples/vf_hand_check.py --log run.jsonl --duration 5
     python examples/vf_hand_check.py --real --servo-port /dev/u2d2 \
         --board-port /dev/ihmkit-friction --camera 0 --intrinsics camera.yaml \
-        --marker-size 0.02 --marker-id 7 --log run.jsonl --duration 5
+        --calibration hand.json --marker-size 0.02 --marker-id 7 --log run.jsonl
 
 On the real hand the servos' calibration must make each motor read its finger angle
-(VF paper, Fig. 2: rad from the palm's +x axis); see ``ihmkit hw scan`` and the README.
+(VF paper, Fig. 2: rad from the palm's +x axis): ``--calibration FILE`` loads a
+versioned calibration file (:mod:`ihmkit.hw.calibration`: offsets, directions,
+limits, checked against the adapter's serial number and the servos' ids and models);
+without it the offsets, directions and limits below are used. See ``ihmkit hw scan``.
+
+``--camera`` takes a camera index, a device path, or a recorded video file, which is
+played at its own frame rate (as a camera would deliver it).
+
+How a real run fails safe:
+
+* the run log is opened first, so a setup error (a missing port, a camera file that
+  cannot be opened, a calibration made for another hand) is in it; the error is
+  printed as one line, without a traceback, and the script exits with status 1;
+* a servo found outside its limits on connect is refused before torque is enabled
+  (move it inside by hand, torque off, or fix the calibration);
+* no command moves a finger faster than ``--max-speed``, the first one included
+  (it starts from where the finger is);
+* the end policy (current-limited hold) is applied however the run ends, and the
+  last line says whether every motor reached it.
 """
 
 from __future__ import annotations
@@ -55,14 +73,20 @@ class Hand:
             device.close()
 
 
-def build_hand(args: argparse.Namespace) -> Hand:
-    """Construct the hand: a simulated VF hand, or with ``--real`` the hardware."""
+def build_hand(args: argparse.Namespace, steps: list[str]) -> Hand:
+    """Construct the hand: a simulated VF hand, or with ``--real`` the hardware.
+
+    Each device opened is named in ``steps`` first, so a failure can say which one
+    failed; devices already open are closed again if a later one fails.
+    """
     if not args.real:
+        steps.append("simulated hand")
         sim = SimulatedHand.vf_hand(seed=args.seed, pose_noise=(2e-4, 2e-4, 2e-3))
         return Hand(sim.bus, sim.friction_board, sim.pose_source, sim.clock, sim.clock.sleep)
     import numpy as np
 
     from ihmkit.hw.board import SerialBoard
+    from ihmkit.hw.calibration import load_calibration
     from ihmkit.hw.camera import ArucoPoseSource, ArucoSetup, CameraIntrinsics
     from ihmkit.hw.control_table import MotorConfig
     from ihmkit.hw.dynamixel import DynamixelBus
@@ -82,18 +106,29 @@ def build_hand(args: argparse.Namespace) -> Hand:
     ]
     opened = []
     try:
-        opened.append(DynamixelBus.open(args.servo_port, args.servo_baud, motors))
+        calibration = None
+        if args.calibration:
+            steps.append(f"calibration file {args.calibration}")
+            calibration = load_calibration(args.calibration)
+        steps.append(f"servo bus on {args.servo_port}")
+        bus = DynamixelBus.open(args.servo_port, args.servo_baud, motors, calibration=calibration)
+        opened.append(bus)
+        check_within_limits(bus)
+        steps.append(f"friction board on {args.board_port}")
         opened.append(SerialBoard.open(args.board_port))
         camera_to_hand = np.eye(4)
         if args.camera_to_hand:
+            steps.append(f"camera-to-hand file {args.camera_to_hand}")
             with open(args.camera_to_hand, encoding="utf-8") as fh:
                 camera_to_hand = np.array(json.load(fh), dtype=float)
+        steps.append(f"camera intrinsics {args.intrinsics}")
         setup = ArucoSetup(
             CameraIntrinsics.from_opencv_file(args.intrinsics),
             args.marker_size,
             {args.marker_id: np.eye(4)},
             camera_to_hand=camera_to_hand,
         )
+        steps.append(f"camera {args.camera!r}")
         camera = ArucoPoseSource.open(args.camera, setup)
         opened.append(camera)
         camera.start()
@@ -105,6 +140,44 @@ def build_hand(args: argparse.Namespace) -> Hand:
     return Hand(bus, board, camera, time.monotonic, time.sleep)
 
 
+def check_within_limits(bus) -> None:
+    """Refuse servos found outside their configured limits (before any torque).
+
+    A finger outside its limits would be commanded back at once by the first tick;
+    rather than move it unasked, the run stops here and says where it is.
+
+    Raises
+    ------
+    SafetyLimitError
+        Naming each motor outside its limits, its position and the limits, deg.
+    """
+    from ihmkit.errors import SafetyLimitError
+
+    positions = bus.read_positions()
+    outside = []
+    for name, config in bus.motors.items():
+        lo, hi = config.position_limits
+        if not lo <= positions[name] <= hi:
+            outside.append(
+                f"{name} (id {config.id}) at {math.degrees(positions[name]):.1f} deg, "
+                f"limits {math.degrees(lo):.1f}..{math.degrees(hi):.1f} deg"
+            )
+    if outside:
+        raise SafetyLimitError(
+            "servo outside its limits on connect: "
+            + "; ".join(outside)
+            + " (move it inside by hand with torque off, or check the calibration)"
+        )
+
+
+def slew(goals: dict, previous: dict, max_step: float) -> dict:
+    """Move each goal at most ``max_step`` rad from the previous command."""
+    return {
+        n: previous[n] + max(-max_step, min(max_step, goal - previous[n]))
+        for n, goal in goals.items()
+    }
+
+
 def set_mode(board: FrictionBoard, mode: FrictionMode) -> None:
     """Switch the surfaces, raising before lowering so the object is never on {low, low}."""
     wanted = {Finger.LEFT: mode.left, Finger.RIGHT: mode.right}
@@ -113,8 +186,9 @@ def set_mode(board: FrictionBoard, mode: FrictionMode) -> None:
         board.set_friction(finger, wanted[finger])
 
 
-def make_tick(hand: Hand, watchdog: Watchdog, start: float, max_pose_age: float):
-    state = {"mode": None}
+def make_tick(hand: Hand, watchdog: Watchdog, start: float, max_pose_age: float, max_speed: float):
+    state: dict = {"mode": None, "commanded": None}
+    max_step = max_speed / RATE_HZ
 
     def tick(now: float) -> dict:
         t = now - start
@@ -126,8 +200,11 @@ def make_tick(hand: Hand, watchdog: Watchdog, start: float, max_pose_age: float)
         stamped = hand.pose_source.latest(max_pose_age)
         watchdog.feed(stamped.stamp)
         swing = SWING * math.sin(2.0 * math.pi * 0.5 * t)
-        goals = {n: math.radians(CENTRE_DEG[n]) + swing for n in ("left", "right")}
+        wanted = {n: math.radians(CENTRE_DEG[n]) + swing for n in ("left", "right")}
+        # From where the fingers are on the first tick, from the last command after.
+        goals = slew(wanted, state["commanded"] or positions, max_step)
         hand.bus.write_goal_positions(goals)
+        state["commanded"] = goals
         return {"mode": mode, "positions": positions, "goals": goals, "pose": stamped.pose}
 
     return tick
@@ -144,6 +221,12 @@ def main(argv: list[str] | None = None) -> int:
         default=0.2,
         help="oldest object pose the loop accepts, s (default %(default)s)",
     )
+    parser.add_argument(
+        "--max-speed",
+        type=float,
+        default=1.0,
+        help="fastest finger command, rad/s, the first one included (default %(default)s)",
+    )
     real = parser.add_argument_group("real hand (with --real)")
     real.add_argument("--real", action="store_true", help="run on the hardware below")
     real.add_argument("--servo-port", help="Dynamixel adapter, e.g. /dev/u2d2")
@@ -151,6 +234,9 @@ def main(argv: list[str] | None = None) -> int:
     real.add_argument("--left-id", type=int, default=20, help="default %(default)s")
     real.add_argument("--right-id", type=int, default=21, help="default %(default)s")
     real.add_argument("--current-limit", type=float, default=0.5, help="A, default %(default)s")
+    real.add_argument(
+        "--calibration", help="servo calibration file (ihmkit.hw.calibration, versioned JSON)"
+    )
     real.add_argument("--board-port", help="friction board, e.g. /dev/ihmkit-friction")
     real.add_argument("--camera", help="camera index (0) or device/video path")
     real.add_argument("--intrinsics", help="OpenCV camera calibration file (YAML/XML/JSON)")
@@ -161,6 +247,8 @@ def main(argv: list[str] | None = None) -> int:
         help="JSON file with the 4x4 camera-to-hand transform (default identity)",
     )
     args = parser.parse_args(argv)
+    if args.max_speed <= 0 or not math.isfinite(args.max_speed):
+        parser.error("--max-speed must be a positive number of rad/s")
     if args.real:
         missing = [
             o for o in ("servo_port", "board_port", "camera", "intrinsics") if not getattr(args, o)
@@ -170,12 +258,26 @@ def main(argv: list[str] | None = None) -> int:
         if args.camera.isdigit():
             args.camera = int(args.camera)
 
-    hand = build_hand(args)
     wall0 = time.perf_counter()
+    hand: Hand | None = None
+    guard: SafeStateGuard | None = None
+    steps: list[str] = []
     error: BaseException | None = None
+    in_setup = True
+    if not args.real:  # the simulated hand brings the log's clock
+        hand = build_hand(args, steps)
     try:
-        with RunLog(args.log, clock=hand.clock) as log:
+        # The run log is opened first: it records a failure to set the hand up, too.
+        with RunLog(args.log, clock=time.monotonic if hand is None else hand.clock) as log:
             log.event("config", duration=args.duration, rate_hz=RATE_HZ, seed=args.seed)
+            if hand is None:
+                try:
+                    hand = build_hand(args, steps)
+                except Exception as err:
+                    log.event("setup_failed", step=steps[-1] if steps else None, error=err)
+                    raise
+            log.event("setup", devices=steps)
+            in_setup = False
             watchdog = Watchdog(args.max_pose_age, clock=hand.clock, name="object pose")
             guard = SafeStateGuard(
                 hand.bus,
@@ -191,7 +293,7 @@ def main(argv: list[str] | None = None) -> int:
                 guard.apply("enabling torque failed")
                 raise
             result = run_loop(
-                make_tick(hand, watchdog, hand.clock(), args.max_pose_age),
+                make_tick(hand, watchdog, hand.clock(), args.max_pose_age, args.max_speed),
                 rate_hz=RATE_HZ,
                 duration=args.duration,
                 clock=hand.clock,
@@ -203,7 +305,8 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as err:  # report it after the log is complete
         error = err
     finally:
-        hand.close()
+        if hand is not None:
+            hand.close()
     wall = time.perf_counter() - wall0
 
     records = read_run_log(args.log)
@@ -211,7 +314,9 @@ def main(argv: list[str] | None = None) -> int:
     switches = sum(1 for a, b in zip(ticks, ticks[1:], strict=False) if a["mode"] != b["mode"])
     print(f"run log      {args.log} ({len(records)} records)")
     if error is not None:
-        print(f"outcome      FAULT {type(error).__name__}: {error}")
+        where = f" in setup ({steps[-1]})" if in_setup and steps else ""
+        print(f"outcome      FAULT{where} {type(error).__name__}: {_one_line(error)}")
+        print(_safe_state_line(guard))
         return 1
     pose = ticks[-1]["pose"] if ticks else None
     print("outcome      ok")
@@ -228,7 +333,28 @@ def main(argv: list[str] | None = None) -> int:
             f"final pose   x={pose['x'] * 1e3:.1f} mm y={pose['y'] * 1e3:.1f} mm "
             f"theta={math.degrees(pose['theta']):.1f} deg"
         )
+    print(_safe_state_line(guard))
     return 0
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split()) or "(no message)"
+
+
+def _safe_state_line(guard: SafeStateGuard | None) -> str:
+    """The final line: whether the end policy made every motor safe."""
+    if guard is None or not guard.applied:
+        return "safe state   no torque was enabled"
+    motors = ", ".join(guard.bus.motor_names)
+    if not guard.failures:
+        return f"safe state   {guard.policy.value} reached for {motors}"
+    failed = ", ".join(
+        f"{name} ({type(err).__name__}: {_one_line(err)})" for name, err in guard.failures.items()
+    )
+    return (
+        f"safe state   NOT REACHED ({guard.policy.value}) for {failed}: "
+        "the motor may still have torque; switch the servo power off"
+    )
 
 
 if __name__ == "__main__":

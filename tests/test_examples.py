@@ -4,7 +4,10 @@ import importlib.util
 import json
 import math
 import sys
+import threading
+from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -29,15 +32,39 @@ def test_vf_hand_check_needs_its_ports_for_a_real_run(monkeypatch, capsys):
     assert "--real needs --board-port, --camera, --intrinsics" in capsys.readouterr().err
 
 
-def test_vf_hand_check_on_emulated_hardware(tmp_path, monkeypatch, capsys):
-    """--real with the real drivers: DynamixelBus + dynamixel-sdk against the servo
-    emulator, SerialBoard against the board emulator, ArucoPoseSource on a video."""
-    cv2 = pytest.importorskip("cv2")
-    from ihmkit.hw.board import BoardEmulator
-    from ihmkit.hw.dxl_emulator import DxlEmulator
+def ticks(deg):
+    """XM430 ticks of a joint angle, deg (centre tick 2048 = 0 rad, no offset)."""
+    return int(round(2048 + math.radians(deg) / (2 * math.pi) * 4096))
 
+
+@dataclass
+class HandRig:
+    """What ``vf_hand_check --real`` is pointed at: emulators and files a user would bring."""
+
+    tmp: Path
+    video: Path
+    intrinsics: Path
+    extrinsics: Path
+    marker_size: float
+
+    def argv(self, servos, board, log, *extra, camera=None):
+        return [
+            "--real", "--servo-port", servos.port, "--board-port", board.port,
+            "--camera", str(camera or self.video), "--intrinsics", str(self.intrinsics),
+            "--camera-to-hand", str(self.extrinsics), "--marker-size", str(self.marker_size),
+            "--marker-id", "7", "--log", str(log), *extra,
+        ]  # fmt: skip
+
+
+@pytest.fixture
+def hand_rig(tmp_path, request):
+    """A recorded camera video (``frames`` of them at 30 fps, by indirect
+    parametrisation; 600 by default), its calibration and the camera's extrinsics."""
+    cv2 = pytest.importorskip("cv2")
+    pytest.importorskip("serial")
     from .hw.test_camera import CAMERA_TO_HAND, HEIGHT, INTRINSICS, MARKER, WIDTH, render
 
+    frames = getattr(request, "param", 600)
     hand_to_object = np.eye(4)
     hand_to_object[:3, 3] = [0.03, 0.09, 0.0]
     frame = cv2.cvtColor(render(hand_to_object, ids=(7,)), cv2.COLOR_GRAY2BGR)
@@ -45,31 +72,40 @@ def test_vf_hand_check_on_emulated_hardware(tmp_path, monkeypatch, capsys):
     writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (WIDTH, HEIGHT))
     if not writer.isOpened():
         pytest.skip("this OpenCV build cannot write MJPG video")
-    for _ in range(600):
+    for _ in range(frames):
         writer.write(frame)
     writer.release()
-    calibration = tmp_path / "camera.yaml"
-    INTRINSICS.save_opencv_file(str(calibration))
+    intrinsics = tmp_path / "camera.yaml"
+    INTRINSICS.save_opencv_file(str(intrinsics))
     extrinsics = tmp_path / "camera_to_hand.json"
     extrinsics.write_text(json.dumps(CAMERA_TO_HAND.tolist()))
+    return HandRig(tmp_path, video, intrinsics, extrinsics, MARKER)
 
-    def ticks(deg):
-        return int(round(2048 + math.radians(deg) / (2 * math.pi) * 4096))
 
-    module = load("vf_hand_check", monkeypatch)
-    log = tmp_path / "run.jsonl"
+def emulated_hand(left_deg=110.0, right_deg=70.0):
+    from ihmkit.hw.board import BoardEmulator
+    from ihmkit.hw.dxl_emulator import DxlEmulator
+
     servos = DxlEmulator(
-        {20: "XM430-W350", 21: "XM430-W350"}, positions={20: ticks(110), 21: ticks(70)}
+        {20: "XM430-W350", 21: "XM430-W350"},
+        positions={20: ticks(left_deg), 21: ticks(right_deg)},
     )
-    with servos, BoardEmulator(switch_time=0.01) as board:
-        argv = [
-            "--real", "--servo-port", servos.port, "--board-port", board.port,
-            "--camera", str(video), "--intrinsics", str(calibration),
-            "--camera-to-hand", str(extrinsics), "--marker-size", str(MARKER),
-            "--marker-id", "7", "--log", str(log), "--duration", "0.5",
-            "--max-pose-age", "1.0",  # camera thread and emulators share 2 cores in CI
-        ]  # fmt: skip
-        rc = module.main(argv)
+    return servos, BoardEmulator(switch_time=0.01)
+
+
+def fault_lines(out):
+    return [line for line in out.splitlines() if line.startswith("outcome      FAULT")]
+
+
+def test_vf_hand_check_on_emulated_hardware(hand_rig, monkeypatch, capsys):
+    """--real with the real drivers: DynamixelBus + dynamixel-sdk against the servo
+    emulator, SerialBoard against the board emulator, ArucoPoseSource on a video."""
+    module = load("vf_hand_check", monkeypatch)
+    log = hand_rig.tmp / "run.jsonl"
+    servos, board = emulated_hand()
+    with servos, board:
+        argv = hand_rig.argv(servos, board, log, "--duration", "0.5", "--max-pose-age", "1.0")
+        rc = module.main(argv)  # camera thread and emulators share 2 cores in CI
     out = capsys.readouterr().out
     assert rc == 0, out
     records = read_run_log(log, strict=True)
@@ -81,6 +117,164 @@ def test_vf_hand_check_on_emulated_hardware(tmp_path, monkeypatch, capsys):
     # the fingers followed the loop's goals through the real SDK and the emulator
     last = ticks_logged[-1]
     assert abs(last["positions"]["left"] - math.radians(110)) < math.radians(10)
+    assert out.splitlines()[-1] == "safe state   hold reached for left, right"
+
+
+@pytest.mark.parametrize("hand_rig", [150], indirect=True)
+def test_a_150_frame_video_runs_a_4_s_loop_without_going_stale(hand_rig, monkeypatch, capsys):
+    """150 frames at 30 fps are 5 s of camera: played at its rate, the video outlasts a
+    4 s loop (read as fast as it decodes, it was used up in half a second)."""
+    module = load("vf_hand_check", monkeypatch)
+    log = hand_rig.tmp / "run.jsonl"
+    servos, board = emulated_hand()
+    with servos, board:
+        # 0.5 s of pose age: slack for 2 shared CI cores, far below the 3.5 s by which
+        # a video decoded at once would have gone stale.
+        rc = module.main(
+            hand_rig.argv(servos, board, log, "--duration", "4", "--max-pose-age", "0.5")
+        )
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    records = read_run_log(log, strict=True)
+    assert records[-1]["outcome"] == "ok"
+    ticks_logged = [r for r in records if r["event"] == "tick"]
+    assert ticks_logged[-1]["t"] - ticks_logged[0]["t"] > 3.9
+
+
+def test_a_missing_servo_port_is_one_line_and_a_log(hand_rig, monkeypatch, capsys):
+    module = load("vf_hand_check", monkeypatch)
+    log = hand_rig.tmp / "run.jsonl"
+    argv = hand_rig.argv(
+        SimpleNamespace(port="/dev/ihmkit-no-servos"), SimpleNamespace(port="/dev/x"), log
+    )
+    assert module.main(argv) == 1
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.out + captured.err
+    (line,) = fault_lines(captured.out)
+    assert "servo bus on /dev/ihmkit-no-servos" in line and "DisconnectedError" in line
+    records = read_run_log(log, strict=True)
+    failed = [r for r in records if r["event"] == "setup_failed"]
+    assert failed and failed[0]["step"] == "servo bus on /dev/ihmkit-no-servos"
+    assert records[-1]["event"] == "end" and records[-1]["error_type"] == "DisconnectedError"
+    assert captured.out.splitlines()[-1] == "safe state   no torque was enabled"
+
+
+def test_a_camera_file_that_cannot_be_opened_is_one_line(hand_rig, monkeypatch, capsys):
+    module = load("vf_hand_check", monkeypatch)
+    log = hand_rig.tmp / "run.jsonl"
+    junk = hand_rig.tmp / "camera.mp4"
+    junk.write_bytes(b"not a video at all")
+    servos, board = emulated_hand()
+    with servos, board:
+        assert module.main(hand_rig.argv(servos, board, log, camera=junk)) == 1
+        # the bus and the board opened before the camera are closed again
+        assert servos.register(20, "torque_enable") == 0
+        from ihmkit.hw.board import SerialBoard
+
+        with SerialBoard.open(board.port, port_lister=list) as again:  # not left locked
+            again.ping()
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.out + captured.err
+    (line,) = fault_lines(captured.out)
+    assert "camera" in line and str(junk) in line
+    records = read_run_log(log, strict=True)
+    assert records[-1]["outcome"] == "error"
+
+
+def test_a_servo_outside_its_limits_is_refused(hand_rig, monkeypatch, capsys):
+    """Found at 0 deg with limits 80-140 deg: refused before torque, nothing commanded."""
+    module = load("vf_hand_check", monkeypatch)
+    log = hand_rig.tmp / "run.jsonl"
+    servos, board = emulated_hand(left_deg=0.0)
+    with servos, board:
+        goal_before = servos.register(20, "goal_position")
+        assert module.main(hand_rig.argv(servos, board, log, "--duration", "1")) == 1
+        assert servos.register(20, "torque_enable") == 0
+        assert servos.register(21, "torque_enable") == 0
+        assert servos.register(20, "goal_position") == goal_before
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.out + captured.err
+    (line,) = fault_lines(captured.out)
+    assert "left" in line and "limit" in line
+    assert not [r for r in read_run_log(log, strict=True) if r["event"] == "tick"]
+
+
+def test_the_first_command_never_jumps_faster_than_the_set_speed(hand_rig, monkeypatch, capsys):
+    """The left finger starts 20 deg from the loop's first goal, inside its limits."""
+    module = load("vf_hand_check", monkeypatch)
+    log = hand_rig.tmp / "run.jsonl"
+    servos, board = emulated_hand(left_deg=90.0)
+    max_speed = 0.5  # rad/s
+    with servos, board:
+        argv = hand_rig.argv(
+            servos, board, log, "--duration", "0.3", "--max-pose-age", "1.0",
+            "--max-speed", str(max_speed),
+        )  # fmt: skip
+        assert module.main(argv) == 0, capsys.readouterr().out
+    ticks_logged = [r for r in read_run_log(log, strict=True) if r["event"] == "tick"]
+    step = max_speed / module.RATE_HZ
+    first = ticks_logged[0]
+    assert abs(first["goals"]["left"] - first["positions"]["left"]) <= step + 1e-9
+    for a, b in zip(ticks_logged, ticks_logged[1:], strict=False):
+        assert abs(b["goals"]["left"] - a["goals"]["left"]) <= step + 1e-9
+    # 30 ticks of 5 mrad: 8.6 deg of the 20, still on its way at the speed limit
+    assert ticks_logged[-1]["goals"]["left"] < math.radians(100)
+
+
+def test_a_vanished_servo_port_says_the_end_policy_failed(hand_rig, monkeypatch, capsys):
+    module = load("vf_hand_check", monkeypatch)
+    log = hand_rig.tmp / "run.jsonl"
+    servos, board = emulated_hand()
+    with servos, board:
+        timer = threading.Timer(0.5, servos.disconnect)
+        timer.start()
+        try:
+            argv = hand_rig.argv(servos, board, log, "--duration", "5", "--max-pose-age", "1.0")
+            assert module.main(argv) == 1
+        finally:
+            timer.join()
+    lines = capsys.readouterr().out.splitlines()
+    (line,) = fault_lines("\n".join(lines))
+    assert "DisconnectedError" in line
+    assert lines[-1].startswith("safe state   NOT REACHED (hold) for left")
+    assert "right" in lines[-1]
+    records = read_run_log(log, strict=True)
+    assert records[-1]["outcome"] == "error"
+    assert [r for r in records if r["event"] == "safe_state"][0]["failures"]
+
+
+def test_calibration_file_is_loaded(hand_rig, monkeypatch, capsys):
+    from ihmkit.hw.calibration import Calibration, MotorCalibration, save_calibration
+
+    def entry(name, dxl_id, centre, offset):
+        limits = (math.radians(centre - 40), math.radians(centre + 40))
+        return MotorCalibration(name, dxl_id, "XM430-W350", offset, 1, limits)
+
+    module = load("vf_hand_check", monkeypatch)
+    path = hand_rig.tmp / "hand.json"
+    save_calibration(
+        path, Calibration(None, (entry("left", 20, 110, -0.2), entry("right", 21, 70, 0.0)))
+    )
+    log = hand_rig.tmp / "run.jsonl"
+    servos, board = emulated_hand()
+    with servos, board:
+        argv = hand_rig.argv(
+            servos, board, log, "--duration", "0.2", "--max-pose-age", "1.0",
+            "--calibration", str(path),
+        )  # fmt: skip
+        assert module.main(argv) == 0, capsys.readouterr().out
+    first = [r for r in read_run_log(log, strict=True) if r["event"] == "tick"][0]
+    # the file's offset moved the left finger's reading by -0.2 rad
+    assert first["positions"]["left"] == pytest.approx(math.radians(110) - 0.2, abs=0.01)
+    assert first["positions"]["right"] == pytest.approx(math.radians(70), abs=0.01)
+
+    other = Calibration("FT0THER1", (entry("left", 20, 110, 0.0), entry("right", 21, 70, 0.0)))
+    save_calibration(path, other)
+    servos, board = emulated_hand()
+    with servos, board:
+        assert module.main(hand_rig.argv(servos, board, log, "--calibration", str(path))) == 1
+    (line,) = fault_lines(capsys.readouterr().out)
+    assert "FT0THER1" in line
 
 
 def test_board_check_example_runs_on_the_emulator(capsys):
