@@ -274,7 +274,8 @@ class LineTransport:
                 )
             kind = PacketError if isinstance(last, _BoardReset) else type(last)
             raise kind(
-                f"board at {self.label}: {what}: no valid reply after {made} tries; last: {last}",
+                f"board at {self.label}: {what}: no valid reply after {made} "
+                f"{'try' if made == 1 else 'tries'}; last: {last}",
                 tries=made,
             ) from last
 
