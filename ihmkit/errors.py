@@ -12,6 +12,7 @@ __all__ = [
     "ConfigurationError",
     "ShapeError",
     "InfeasibleStateError",
+    "KinematicsArgumentError",
     "NoPathError",
     "CommunicationError",
     "CommTimeoutError",
@@ -41,6 +42,17 @@ class ShapeError(ConfigurationError):
 
 class InfeasibleStateError(IhmkitError, ValueError):
     """A grasp state violates the hand's kinematics (closure, limits, contact range)."""
+
+
+class KinematicsArgumentError(ConfigurationError, InfeasibleStateError):
+    """A malformed argument to :mod:`ihmkit.kinematics`, not an infeasible state.
+
+    A face index the object does not have, a side or turn name that is neither
+    of the two, a value that is not a state or a pose, a non-finite tolerance.
+    It is a :class:`ConfigurationError`; ihmkit 0.1 raised
+    :class:`InfeasibleStateError` for these, so it derives from that too for one
+    release, and ``except InfeasibleStateError`` keeps catching them until 0.2.
+    """
 
 
 class NoPathError(IhmkitError, RuntimeError):

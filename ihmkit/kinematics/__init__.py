@@ -7,8 +7,9 @@
 * :func:`rotate`, :func:`rotation_feasible`, :class:`Turn` - the high/high rotation.
 """
 
-from ihmkit.kinematics._closure import Closure, VFGrasp
+from ihmkit.kinematics._closure import Closure
 from ihmkit.kinematics._faces import FaceTable
+from ihmkit.kinematics._grasp import VFGrasp
 from ihmkit.kinematics._hand import VFHand
 from ihmkit.kinematics._jacobians import finger_rate, sliding_jacobian
 from ihmkit.kinematics._polygon import Polygon

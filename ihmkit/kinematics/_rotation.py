@@ -28,8 +28,9 @@ import enum
 
 import numpy as np
 
-from ihmkit.errors import InfeasibleStateError
-from ihmkit.kinematics._closure import VFGrasp, law_of_cosines
+from ihmkit.errors import InfeasibleStateError, KinematicsArgumentError
+from ihmkit.kinematics._closure import ARRAY, close
+from ihmkit.kinematics._grasp import VFGrasp
 from ihmkit.state import Finger, FingerSpaceState
 
 __all__ = ["Turn", "rotate", "rotation_feasible", "sweep_angles", "sweep_feasible"]
@@ -50,7 +51,9 @@ def _as_turn(value) -> Turn:
     try:
         return Turn(str(value).lower())
     except ValueError as err:
-        raise InfeasibleStateError(f"direction must be 'cw' or 'ccw', got {value!r}") from err
+        raise KinematicsArgumentError(
+            f"direction must be 'cw' or 'ccw' (or an ihmkit.kinematics.Turn), got {value!r}"
+        ) from err
 
 
 def rotate(grasp: VFGrasp, state: FingerSpaceState, direction) -> FingerSpaceState:
@@ -119,21 +122,17 @@ def sweep_angles(grasp: VFGrasp, d_left, d_right, face, fractions) -> tuple[np.n
     w, fw = h.palm_width, h.pad_thickness
     frac = np.asarray(fractions, float)
     if frac.ndim != 1 or not np.all((frac >= 0.0) & (frac <= 1.0)):
-        raise InfeasibleStateError(f"fractions must be a 1-D array in [0, 1], got {fractions!r}")
-    # Pins in the left finger's right-handed frame (x along the finger, y outward):
-    # A = P1 on the left pad, B = V, which must stay at |(d_R, f_w)| from the right joint.
-    ax, ay = dl + f.length[k], -fw * np.ones_like(dl)
-    bx0, by0 = dl + f.t_v[k], -(fw + f.n_v[k])
-    l_b = np.hypot(dr, fw)
+        raise KinematicsArgumentError(f"fractions must be a 1-D array in [0, 1], got {fractions!r}")
+    # Pins in the left finger's frame (x along the finger, y across it towards the right
+    # finger): A = P1 on the left pad, and B = V, which the closure keeps on the right pad
+    # at d_R. Turning the object about A by ``ang`` moves B; the triangle is the closure's.
+    ax, ay = dl + f.length[k], fw
+    bx0, by0 = dl + f.t_v[k] - ax, fw + f.n_v[k] - ay
     ang = frac.reshape((-1,) + (1,) * dl.ndim) * f.exterior_at_p1[k]
     ca, sa = np.cos(ang), np.sin(ang)
-    bx = ax + ca * (bx0 - ax) - sa * (by0 - ay)
-    by = ay + sa * (bx0 - ax) + ca * (by0 - ay)
-    r1 = np.hypot(bx, by)
-    phi, closes = law_of_cosines(r1, l_b, w)
-    th_l = phi - np.arctan2(by, bx)
-    th_r = np.arctan2(r1 * np.sin(phi), r1 * np.cos(phi) - w) - np.arctan2(fw, dr)
-    return th_l, th_r, closes
+    tri = close(ax + ca * bx0 + sa * by0, ay - sa * bx0 + ca * by0, dr, w, fw, ARRAY)
+    closes = ~np.isnan(tri.phi)
+    return tri.theta_hold, tri.theta_other, closes
 
 
 def sweep_feasible(grasp: VFGrasp, d_left, d_right, face) -> np.ndarray:
