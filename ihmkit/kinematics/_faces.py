@@ -7,11 +7,12 @@ is the vertex ``V`` farthest from the face (the lowest one on a tie), and ``d_R`
 measured to it. When the object is instead flat on the **right** finger, the face
 through ``V`` going up the right finger (edge ``V -> v[j+1]``) lies on the right pad
 and ``P0`` touches the left pad. This keeps the same two contact corners in both
-sliding modes, which is the lab's model (REFERENCE.md section 1) generalised from a
-square to any convex polygon.
+sliding modes. For a square of side ``s`` it is the lab's model, whose closure is
+``d_L u_L + (f_w + s) n_L == (w_p, 0) + d_R u_R + f_w m_R`` flat on the left
+(:mod:`ihmkit.kinematics._closure`); here it is generalised to any convex polygon.
 
 Two consequences of that model, kept on purpose because the lab's planner and
-servoing were built on it:
+servoing were built on it (figures in :mod:`ihmkit.kinematics`):
 
 * where the fingers close towards their tips (``theta_R > theta_L`` flat on the
   left), the object's upper far corner lies a few millimetres inside the other pad;

@@ -37,7 +37,8 @@ class VFGrasp:
     The contact model: with face ``k`` flat on the left finger, its lower corner
     ``P0`` touches the left pad at ``d_L`` and the corner ``V`` farthest from it
     touches the right pad at ``d_R``; flat on the right finger, the face from ``V`` up
-    lies on the right pad and ``P0`` touches the left one (:class:`FaceTable`). Only
+    lies on the right pad and ``P0`` touches the left one
+    (:class:`ihmkit.kinematics.FaceTable`). Only
     these two corners are checked against the pads unless the hand sets
     ``max_penetration``.
 

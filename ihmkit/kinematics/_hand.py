@@ -13,11 +13,13 @@ __all__ = ["VFHand"]
 
 @dataclass(frozen=True, slots=True)
 class VFHand:
-    """Geometry of a two-finger VF hand (VF paper, Fig. 2; REFERENCE.md section 1).
+    """Geometry of a two-finger VF hand (VF paper, Sec. 2 and Fig. 2).
 
     The hand frame has the left finger joint at the origin and the right finger joint
     at ``(palm_width, 0)``; finger angles are measured from the palm's +x axis and the
-    fingers point up (+y). The defaults are the lab's planner prototype.
+    fingers point up (+y). The defaults are the lab's planner prototype (``w_p`` 5 cm,
+    ``f_w`` 1 cm, contacts 6.5 to 13 cm, left angle at most 142.5 deg, right angle at
+    least 37.5 deg).
 
     Parameters
     ----------
@@ -35,7 +37,8 @@ class VFHand:
     max_penetration : float or None
         When set, a state is feasible only if no object vertex lies deeper than this
         inside the other finger's pad, m. None (the default) is the lab's model,
-        which checks only the two contact corners (see :mod:`ihmkit.kinematics`).
+        which checks only the two contact corners; another corner may then lie a few
+        mm inside the other pad (up to 3.1 mm for a 2 cm square on this hand).
     """
 
     palm_width: float = 0.05

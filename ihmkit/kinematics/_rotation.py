@@ -3,10 +3,10 @@
 The object is pinned at two corners: ``P1`` (the upper corner of the face on the
 left finger) and ``V`` (its contact corner on the right finger). As the fingers
 move, palm, left finger, object and right finger form a four-bar linkage and the
-object turns about both pins. A **clockwise** turn, in the lab's naming
-(REFERENCE.md section 1: for a square of side ``s``, ``d_L += s``, ``d_R -= s``,
-orientation +90 deg; the hand frame sees it as a positive turn), ends with the face
-above ``P1`` on the left finger and the face below ``V`` on the right one::
+object turns about both pins (the rotation of VF paper Sec. 2, mode {high, high}).
+A **clockwise** turn, in the lab's naming (for a square of side ``s``: ``d_L += s``,
+``d_R -= s``, orientation +90 deg, a positive turn in the hand frame), ends with the
+face above ``P1`` on the left finger and the face below ``V`` on the right one::
 
     face k -> k - 1,   d_L += |P0 P1|,   d_R -= |V v[j-1]|,   alpha += exterior(P1)
 
@@ -104,6 +104,11 @@ def _rotation_violation(grasp, state, new, turn) -> str | None:
 
 def sweep_angles(grasp: VFGrasp, d_left, d_right, face, fractions) -> tuple[np.ndarray, ...]:
     """Finger angles of the four-bar linkage along a clockwise sweep.
+
+    The object turns about ``P1`` on the left pad by a fraction of the exterior
+    angle at ``P1``; the moved corner ``V`` must stay on the right pad at ``d_R``,
+    which is the closure's triangle (:func:`ihmkit.kinematics._closure.close`) with
+    that corner.
 
     Parameters
     ----------
