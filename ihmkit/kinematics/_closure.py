@@ -2,9 +2,11 @@
 
 While the object slides on one finger it stays stationary against the other, the
 high-friction one (VF paper, Sec. 2, "Kinematics Model"; variables of its Fig. 2).
-With the object flat on the left finger, face ``k`` lies on the left pad with its
-lower corner ``P0`` at ``d_L`` from the left joint, and the corner ``V`` farthest
-from that face touches the right pad at ``d_R`` from the right joint::
+The paper states that constraint in words and gives what follows from it, the
+object's centre (Eq. 1) and velocity (Eq. 2). Written out: with the object flat on
+the left finger, face ``k`` lies on the left pad with its lower corner ``P0`` at
+``d_L`` from the left joint, and the corner ``V`` farthest from that face touches
+the right pad at ``d_R`` from the right joint::
 
     (d_L + t_V) u_L + (f_w + n_V) n_L  ==  (w_p, 0) + d_R u_R + f_w m_R
 
@@ -28,8 +30,8 @@ where ``|r1 - r2| > w_p`` or ``r1 + r2 < w_p``. The object flat on the right fin
 is the same triangle seen in a mirror (:mod:`ihmkit.kinematics._sides`), and the
 rotation's four-bar linkage (:mod:`ihmkit.kinematics._rotation`) is the same triangle
 with the corner moved by the object's turn; :func:`close` serves all three, over
-numpy arrays or, for one state, with the ``math`` module (several times faster on
-a scalar).
+numpy arrays or, for one state, with the ``math`` module (about 20 times faster
+than numpy on one state: 0.8 against 17 us here).
 """
 
 from __future__ import annotations
@@ -72,8 +74,12 @@ class _Math(NamedTuple):
     joint_angle: Any  # (r1, r2, w) -> angle at the r1 joint, NaN where the triangle is open
 
 
+def _joint_angle_array(r1, r2, w):
+    return law_of_cosines(r1, r2, w)[0]
+
+
 #: :func:`close` over numpy arrays (any broadcastable shapes).
-ARRAY = _Math(np.hypot, np.arctan2, np.sin, np.cos, lambda r1, r2, w: law_of_cosines(r1, r2, w)[0])
+ARRAY = _Math(np.hypot, np.arctan2, np.sin, np.cos, _joint_angle_array)
 #: :func:`close` for one state, with the ``math`` module.
 SCALAR = _Math(math.hypot, math.atan2, math.sin, math.cos, _joint_angle_scalar)
 
