@@ -57,13 +57,15 @@ def law_of_cosines(r1, r2, w):
         return np.where(closes, np.arccos(np.clip(c, -1.0, 1.0)), np.nan), closes
 
 
-def _joint_angle_scalar(r1: float, r2: float, w: float) -> float:
-    """:func:`law_of_cosines` for one triangle with ``math``: the angle, NaN if open."""
+def _law_of_cosines_scalar(r1: float, r2: float, w: float) -> tuple[float, bool]:
+    """:func:`law_of_cosines` for one triangle, with ``math``."""
     den = 2.0 * r1 * w
     if den == 0.0:
-        return math.nan
+        return math.nan, False
     c = (r1 * r1 + w * w - r2 * r2) / den
-    return math.acos(c) if -1.0 <= c <= 1.0 else math.nan
+    if -1.0 <= c <= 1.0:
+        return math.acos(c), True
+    return math.nan, False
 
 
 class _Math(NamedTuple):
@@ -71,30 +73,27 @@ class _Math(NamedTuple):
     atan2: Any
     sin: Any
     cos: Any
-    joint_angle: Any  # (r1, r2, w) -> angle at the r1 joint, NaN where the triangle is open
-
-
-def _joint_angle_array(r1, r2, w):
-    return law_of_cosines(r1, r2, w)[0]
+    law_of_cosines: Any  # (r1, r2, w) -> (angle at the r1 joint or NaN, closes)
 
 
 #: :func:`close` over numpy arrays (any broadcastable shapes).
-ARRAY = _Math(np.hypot, np.arctan2, np.sin, np.cos, _joint_angle_array)
+ARRAY = _Math(np.hypot, np.arctan2, np.sin, np.cos, law_of_cosines)
 #: :func:`close` for one state, with the ``math`` module.
-SCALAR = _Math(math.hypot, math.atan2, math.sin, math.cos, _joint_angle_scalar)
+SCALAR = _Math(math.hypot, math.atan2, math.sin, math.cos, _law_of_cosines_scalar)
 
 
 class Triangle(NamedTuple):
     """The solved triangle (holding joint, other joint, contact corner), rad and m.
 
     Angles are in the flat-on-the-left frame (holding joint at the origin, the other
-    joint at ``(w_p, 0)``); all four are NaN where the triangle does not close.
+    joint at ``(w_p, 0)``); the angles are NaN where the triangle does not close.
     """
 
     theta_hold: Any  # holding finger's angle
     theta_other: Any  # the other finger's angle
     r1: Any  # contact corner's distance from the holding joint, m
     phi: Any  # angle at the holding joint between the palm and the corner
+    closes: Any  # bool: where the triangle closes (the closure has a solution)
 
 
 def close(x, y, d_other, palm_width: float, pad_thickness: float, m: _Math = ARRAY) -> Triangle:
@@ -120,10 +119,10 @@ def close(x, y, d_other, palm_width: float, pad_thickness: float, m: _Math = ARR
     """
     w, fw = palm_width, pad_thickness
     r1 = m.hypot(x, y)
-    phi = m.joint_angle(r1, m.hypot(d_other, fw), w)
+    phi, closes = m.law_of_cosines(r1, m.hypot(d_other, fw), w)
     theta_hold = phi + m.atan2(y, x)
     theta_other = m.atan2(r1 * m.sin(phi), r1 * m.cos(phi) - w) - m.atan2(fw, d_other)
-    return Triangle(theta_hold, theta_other, r1, phi)
+    return Triangle(theta_hold, theta_other, r1, phi, closes)
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -101,7 +101,7 @@ class VFGrasp:
 
     def _closure(self, side, dl, dr, k, tri: Triangle) -> Closure:
         th_l, th_r = side.hand_angles(tri.theta_hold, tri.theta_other)
-        ok = ~np.isnan(tri.phi)
+        ok = tri.closes
         h = self.hand
         lo, hi = h.contact_range
         with np.errstate(invalid="ignore"):
@@ -158,7 +158,7 @@ class VFGrasp:
         k, w, fw = state.face, side.palm_width, side.pad_thickness
         d_hold, d_other = side.hold_other(state.d_left, state.d_right)
         tri = close(d_hold + side.corner_t[k], fw + side.corner_n[k], d_other, w, fw, SCALAR)
-        if math.isnan(tri.phi):
+        if not tri.closes:
             raise InfeasibleStateError(
                 f"closure has no solution for {state} flat on the {side.flat_on.value} finger: "
                 f"the contact corner's circles (r1={tri.r1:.4g} m, "

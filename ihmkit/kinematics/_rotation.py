@@ -136,8 +136,7 @@ def sweep_angles(grasp: VFGrasp, d_left, d_right, face, fractions) -> tuple[np.n
     ang = frac.reshape((-1,) + (1,) * dl.ndim) * f.exterior_at_p1[k]
     ca, sa = np.cos(ang), np.sin(ang)
     tri = close(ax + ca * bx0 + sa * by0, ay - sa * bx0 + ca * by0, dr, w, fw, ARRAY)
-    closes = ~np.isnan(tri.phi)
-    return tri.theta_hold, tri.theta_other, closes
+    return tri.theta_hold, tri.theta_other, tri.closes
 
 
 def sweep_feasible(grasp: VFGrasp, d_left, d_right, face) -> np.ndarray:

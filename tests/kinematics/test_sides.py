@@ -32,7 +32,8 @@ def test_close_puts_the_corner_on_the_other_pad(rng):
     x, y = rng.uniform(0.06, 0.14, 2000), rng.uniform(0.01, 0.04, 2000)
     d = rng.uniform(0.06, 0.14, 2000)
     tri = close(x, y, d, w, fw, ARRAY)
-    ok = ~np.isnan(tri.phi)
+    ok = tri.closes
+    assert np.array_equal(ok, ~np.isnan(tri.phi))
     assert 100 < ok.sum() < ok.size
     th, to = tri.theta_hold[ok], tri.theta_other[ok]
     corner = np.stack(
@@ -53,7 +54,8 @@ def test_close_scalar_and_array_agree(rng):
     for _ in range(500):
         x, y, d = rng.uniform(0.05, 0.15), rng.uniform(0.01, 0.05), rng.uniform(0.05, 0.15)
         a, s = close(x, y, d, w, fw, ARRAY), close(x, y, d, w, fw, SCALAR)
-        if np.isnan(a.phi):
-            assert math.isnan(s.phi) and math.isnan(s.theta_hold)
+        assert s.closes is bool(a.closes)
+        if not s.closes:
+            assert math.isnan(s.phi) and math.isnan(s.theta_hold) and np.isnan(a.theta_hold)
         else:
             np.testing.assert_allclose(tuple(s), [float(v) for v in a], atol=1e-14)
