@@ -4,7 +4,12 @@
 devices; ``servo`` and ``smc`` do not import each other) <- ``hw`` and ``sim`` <-
 ``experiments`` <- the CLI (``ihmkit.cli``, ``ihmkit._cli_*``, ``ihmkit.hw._cli``).
 Nothing imports upwards, and a private module (``_name``) is imported only from its
-own package (its package's ``__init__`` re-exports it).
+own package (its package's ``__init__`` re-exports it). ``state``, ``errors`` and the
+shared helpers ``ihmkit._validation`` and ``ihmkit._optional`` are the bottom: they
+import nothing else of ihmkit, and the two helpers may be imported from anywhere.
+The CLI's three modules count as one component (``ihmkit.cli`` loads the private
+``ihmkit.hw._cli``). ``ihmkit/hw/sim.py`` and ``ihmkit/hw/__init__.py`` may import
+``ihmkit.sim``: the documented compatibility re-exports of the simulation.
 
 The checker reads every ``ihmkit/**/*.py`` with :mod:`ast` (nothing is imported) and
 counts every import wherever it stands (module level, inside functions, under
@@ -12,7 +17,8 @@ counts every import wherever it stands (module level, inside functions, under
 ``from pkg import mod`` taken as an import of ``pkg.mod`` when that is a module),
 ``importlib.import_module("...")`` and ``__import__("...")`` with a constant name, and
 string constants that name a module of the tree (lazy tables and registries such as
-the CLI's list of subcommand modules). Packages that do not exist yet (``servo``,
+the CLI's list of subcommand modules; so a logger should be named ``__name__``, not
+another layer's module). Packages that do not exist yet (``servo``,
 ``smc``, ``sim``, ``experiments``) simply have no modules to check.
 """
 
