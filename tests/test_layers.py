@@ -143,7 +143,7 @@ def collect_imports(library: Path) -> list[Import]:
             for target, how in targets:
                 if target == top or target.startswith(top + "."):
                     found.append(Import(module, path, node.lineno, target, how))
-    return found
+    return list(dict.fromkeys(found))  # one entry for ``from m import a, b``
 
 
 def component(module: str) -> str:
@@ -214,10 +214,10 @@ def _listing(violations) -> str:
 
 # -- the rules hold in ihmkit ---------------------------------------------------------------
 
-#: Private-module violations whose importer lies here are reported, not failed, until the
-#: hw rewrite of issue 7 lands (they are hw's own, and hw is being rebuilt): then delete
-#: this constant and the branch that uses it.
-PENDING_REWRITE = "ihmkit.hw"
+#: (importer, private module) pairs inside ``ihmkit/hw`` that are reported, not failed,
+#: until the hw rewrite of issue 7 lands (hw is being rebuilt by others): then delete
+#: them. Any other private import across packages fails, in hw as anywhere else.
+PENDING_HW_REWRITE = {("ihmkit.hw.dynamixel", "ihmkit.hw.safety._policy")}
 
 
 def test_the_checker_sees_the_library():
@@ -235,7 +235,7 @@ def test_nothing_imports_upwards():
 
 def test_private_modules_stay_in_their_package():
     found = private_violations(collect_imports(LIBRARY), module_names(LIBRARY))
-    pending = [v for v in found if v.imp.importer.startswith(PENDING_REWRITE)]
+    pending = [v for v in found if (v.imp.importer, v.imp.target) in PENDING_HW_REWRITE]
     rest = [v for v in found if v not in pending]
     assert not rest, "private modules imported across packages:\n" + _listing(rest)
     if pending:
@@ -264,14 +264,14 @@ def test_a_deliberate_upward_import_is_caught(tmp_path):
     root = _tree(
         tmp_path,
         {
-            "kinematics/bad.py": "import numpy\nimport ihmkit.hw\n",
+            "kinematics/bad.py": "import numpy\nimport ihmkit.hw\nfrom ihmkit.hw import a, b\n",
             "hw/__init__.py": "",
         },
     )
-    found = check(root)
-    assert [str(v) for v in found] == [
-        f"{root / 'kinematics' / 'bad.py'}:2: ihmkit.kinematics.bad imports ihmkit.hw (import): "
-        "kinematics must not import hw"
+    bad = root / "kinematics" / "bad.py"
+    assert [str(v) for v in check(root)] == [
+        f"{bad}:2: ihmkit.kinematics.bad imports ihmkit.hw (import): kinematics must not import hw",
+        f"{bad}:3: ihmkit.kinematics.bad imports ihmkit.hw (from): kinematics must not import hw",
     ]
 
 
