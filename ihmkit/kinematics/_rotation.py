@@ -57,7 +57,26 @@ def _as_turn(value) -> Turn:
 
 
 def rotate(grasp: VFGrasp, state: FingerSpaceState, direction) -> FingerSpaceState:
-    """The state after one rotation; raises :class:`InfeasibleStateError` if infeasible."""
+    """The state after one rotation, both fingers high friction (module docstring).
+
+    Parameters
+    ----------
+    grasp : VFGrasp
+        The hand-object pair.
+    state : FingerSpaceState
+        The start state, object flat on the left finger.
+    direction : Turn or str
+        ``"cw"`` (face ``k -> k - 1``) or ``"ccw"`` (its inverse).
+
+    Returns
+    -------
+    FingerSpaceState
+        The end state: contact distances moved by the face lengths at the pins, m.
+
+    Raises :class:`InfeasibleStateError` naming why the turn is infeasible (the
+    object's corners, either end state, or the linkage mid-sweep), and
+    :class:`ihmkit.errors.KinematicsArgumentError` for a bad ``direction`` or state.
+    """
     turn = _as_turn(direction)
     new = _rotated(grasp, state, turn)
     reason = _rotation_violation(grasp, state, new, turn)
@@ -67,7 +86,7 @@ def rotate(grasp: VFGrasp, state: FingerSpaceState, direction) -> FingerSpaceSta
 
 
 def rotation_feasible(grasp: VFGrasp, state: FingerSpaceState, direction) -> bool:
-    """True when :func:`rotate` would succeed from ``state``."""
+    """True when :func:`rotate` would succeed from ``state`` (same arguments)."""
     turn = _as_turn(direction)
     new = _rotated(grasp, state, turn)
     return _rotation_violation(grasp, state, new, turn) is None
