@@ -4,9 +4,11 @@
 devices; ``servo`` and ``smc`` do not import each other) <- ``hw`` and ``sim`` <-
 ``experiments`` <- the CLI (``ihmkit.cli``, ``ihmkit._cli_*``, ``ihmkit.hw._cli``).
 Nothing imports upwards, and a private module (``_name``) is imported only from its
-own package (its package's ``__init__`` re-exports it). ``state``, ``errors`` and the
-shared helpers ``ihmkit._validation`` and ``ihmkit._optional`` are the bottom: they
-import nothing else of ihmkit, and the two helpers may be imported from anywhere.
+own package and that package's subpackages (``ihmkit.sim.plants`` may use
+``ihmkit.sim._plant``; ``ihmkit.hw.dynamixel`` may not use ``ihmkit.hw.safety._policy``).
+``state``, ``errors`` and the shared helpers ``ihmkit._validation`` and
+``ihmkit._optional`` are the bottom: they import nothing else of ihmkit, and the two
+helpers may be imported from anywhere.
 The CLI's three modules count as one component (``ihmkit.cli`` loads the private
 ``ihmkit.hw._cli``). ``ihmkit/hw/sim.py`` and ``ihmkit/hw/__init__.py`` may import
 ``ihmkit.sim``: the documented compatibility re-exports of the simulation.
@@ -196,8 +198,8 @@ def private_violations(imports: list[Import], modules: dict[str, Path]) -> list[
         if component(imp.importer) == component(imp.target) == "cli":
             continue  # the CLI is one component spread over three modules
         package = _package_of(imp.importer, modules[imp.importer])
-        if package == owner or package == private or package.startswith(private + "."):
-            continue
+        if package == owner or package.startswith(owner + ".") or package == private:
+            continue  # private to its package, the package's own subpackages included
         out.append(Violation(imp, f"{private} is private to {owner}"))
     return out
 
@@ -303,6 +305,8 @@ def test_every_violation_is_reported_with_file_and_line(tmp_path):
             "hw/dynamixel/_bus.py": "from ihmkit.hw._port import Port\n",
             "hw/_port.py": "",
             "hw/fakes/servo.py": "from ihmkit.hw.dynamixel._bus import B\nimport ihmkit.sim\n",
+            "hw/fakes/_port.py": "",
+            "hw/board.py": "from ihmkit.hw.fakes._port import P\n",
             "sim/clock.py": "REGISTRY = ['ihmkit.experiments.run']\n",
             "experiments/run.py": "from ihmkit._cli_plan import main\n",
         },
@@ -317,8 +321,8 @@ def test_every_violation_is_reported_with_file_and_line(tmp_path):
         ("law.py", 2, "ihmkit.servo.pmp"),
         ("sim.py", 2, "ihmkit.experiments.run"),  # the alias may re-export sim, nothing more
         ("loop.py", 2, "ihmkit.cli"),  # a dynamic import of the CLI from a driver
-        ("_bus.py", 1, "ihmkit.hw._port"),  # private to ihmkit.hw, used by a subpackage
         ("servo.py", 1, "ihmkit.hw.dynamixel._bus"),  # private to ihmkit.hw.dynamixel
+        ("board.py", 1, "ihmkit.hw.fakes._port"),  # a subpackage's private, from its parent
         ("servo.py", 2, "ihmkit.sim"),  # only the two documented aliases may import sim
         ("clock.py", 1, "ihmkit.experiments.run"),  # a module name in a registry string
         ("run.py", 1, "ihmkit._cli_plan"),  # experiments import the CLI (and its private)

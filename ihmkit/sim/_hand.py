@@ -24,7 +24,7 @@ from ihmkit.errors import ConfigurationError, StaleFeedbackError
 from ihmkit.hw.fakes import FakeFrictionBoard, FakeGripper, FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.sim._clock import SimClock
 from ihmkit.sim._plant import ActuatorState, Plant
-from ihmkit.sim.plants._rigid import RigidObjectPlant
+from ihmkit.sim.plants import RigidObjectPlant
 from ihmkit.state import Finger, FrictionMode, HandState, Pose2D
 
 __all__ = ["SimulatedHand"]
