@@ -3,10 +3,10 @@
 The object is pinned at two corners: ``P1`` (the upper corner of the face on the
 left finger) and ``V`` (its contact corner on the right finger). As the fingers
 move, palm, left finger, object and right finger form a four-bar linkage and the
-object turns about both pins. A **clockwise** turn, in the lab's naming
-(REFERENCE.md section 1: for a square of side ``s``, ``d_L += s``, ``d_R -= s``,
-orientation +90 deg; the hand frame sees it as a positive turn), ends with the face
-above ``P1`` on the left finger and the face below ``V`` on the right one::
+object turns about both pins (the rotation of VF paper Sec. 2, mode {high, high}).
+A **clockwise** turn, in the lab's naming (for a square of side ``s``: ``d_L += s``,
+``d_R -= s``, orientation +90 deg, a positive turn in the hand frame), ends with the
+face above ``P1`` on the left finger and the face below ``V`` on the right one::
 
     face k -> k - 1,   d_L += |P0 P1|,   d_R -= |V v[j-1]|,   alpha += exterior(P1)
 
@@ -28,8 +28,9 @@ import enum
 
 import numpy as np
 
-from ihmkit.errors import InfeasibleStateError
-from ihmkit.kinematics._closure import VFGrasp, law_of_cosines
+from ihmkit.errors import InfeasibleStateError, KinematicsArgumentError
+from ihmkit.kinematics._closure import ARRAY, close
+from ihmkit.kinematics._grasp import VFGrasp
 from ihmkit.state import Finger, FingerSpaceState
 
 __all__ = ["Turn", "rotate", "rotation_feasible", "sweep_angles", "sweep_feasible"]
@@ -50,11 +51,32 @@ def _as_turn(value) -> Turn:
     try:
         return Turn(str(value).lower())
     except ValueError as err:
-        raise InfeasibleStateError(f"direction must be 'cw' or 'ccw', got {value!r}") from err
+        raise KinematicsArgumentError(
+            f"direction must be 'cw' or 'ccw' (or an ihmkit.kinematics.Turn), got {value!r}"
+        ) from err
 
 
 def rotate(grasp: VFGrasp, state: FingerSpaceState, direction) -> FingerSpaceState:
-    """The state after one rotation; raises :class:`InfeasibleStateError` if infeasible."""
+    """The state after one rotation, both fingers high friction (module docstring).
+
+    Parameters
+    ----------
+    grasp : VFGrasp
+        The hand-object pair.
+    state : FingerSpaceState
+        The start state, object flat on the left finger.
+    direction : Turn or str
+        ``"cw"`` (face ``k -> k - 1``) or ``"ccw"`` (its inverse).
+
+    Returns
+    -------
+    FingerSpaceState
+        The end state: contact distances moved by the face lengths at the pins, m.
+
+    Raises :class:`InfeasibleStateError` naming why the turn is infeasible (the
+    object's corners, either end state, or the linkage mid-sweep), and
+    :class:`ihmkit.errors.KinematicsArgumentError` for a bad ``direction`` or state.
+    """
     turn = _as_turn(direction)
     new = _rotated(grasp, state, turn)
     reason = _rotation_violation(grasp, state, new, turn)
@@ -64,7 +86,7 @@ def rotate(grasp: VFGrasp, state: FingerSpaceState, direction) -> FingerSpaceSta
 
 
 def rotation_feasible(grasp: VFGrasp, state: FingerSpaceState, direction) -> bool:
-    """True when :func:`rotate` would succeed from ``state``."""
+    """True when :func:`rotate` would succeed from ``state`` (same arguments)."""
     turn = _as_turn(direction)
     new = _rotated(grasp, state, turn)
     return _rotation_violation(grasp, state, new, turn) is None
@@ -102,6 +124,11 @@ def _rotation_violation(grasp, state, new, turn) -> str | None:
 def sweep_angles(grasp: VFGrasp, d_left, d_right, face, fractions) -> tuple[np.ndarray, ...]:
     """Finger angles of the four-bar linkage along a clockwise sweep.
 
+    The object turns about ``P1`` on the left pad by a fraction of the exterior
+    angle at ``P1``; the moved corner ``V`` must stay on the right pad at ``d_R``,
+    which is the closure's triangle (:func:`ihmkit.kinematics._closure.close`) with
+    that corner.
+
     Parameters
     ----------
     d_left, d_right, face : array_like
@@ -119,21 +146,16 @@ def sweep_angles(grasp: VFGrasp, d_left, d_right, face, fractions) -> tuple[np.n
     w, fw = h.palm_width, h.pad_thickness
     frac = np.asarray(fractions, float)
     if frac.ndim != 1 or not np.all((frac >= 0.0) & (frac <= 1.0)):
-        raise InfeasibleStateError(f"fractions must be a 1-D array in [0, 1], got {fractions!r}")
-    # Pins in the left finger's right-handed frame (x along the finger, y outward):
-    # A = P1 on the left pad, B = V, which must stay at |(d_R, f_w)| from the right joint.
-    ax, ay = dl + f.length[k], -fw * np.ones_like(dl)
-    bx0, by0 = dl + f.t_v[k], -(fw + f.n_v[k])
-    l_b = np.hypot(dr, fw)
+        raise KinematicsArgumentError(f"fractions must be a 1-D array in [0, 1], got {fractions!r}")
+    # Pins in the left finger's frame (x along the finger, y across it towards the right
+    # finger): A = P1 on the left pad, and B = V, which the closure keeps on the right pad
+    # at d_R. Turning the object about A by ``ang`` moves B; the triangle is the closure's.
+    ax, ay = dl + f.length[k], fw
+    bx0, by0 = dl + f.t_v[k] - ax, fw + f.n_v[k] - ay
     ang = frac.reshape((-1,) + (1,) * dl.ndim) * f.exterior_at_p1[k]
     ca, sa = np.cos(ang), np.sin(ang)
-    bx = ax + ca * (bx0 - ax) - sa * (by0 - ay)
-    by = ay + sa * (bx0 - ax) + ca * (by0 - ay)
-    r1 = np.hypot(bx, by)
-    phi, closes = law_of_cosines(r1, l_b, w)
-    th_l = phi - np.arctan2(by, bx)
-    th_r = np.arctan2(r1 * np.sin(phi), r1 * np.cos(phi) - w) - np.arctan2(fw, dr)
-    return th_l, th_r, closes
+    tri = close(ax + ca * bx0 + sa * by0, ay - sa * bx0 + ca * by0, dr, w, fw, ARRAY)
+    return tri.theta_hold, tri.theta_other, tri.closes
 
 
 def sweep_feasible(grasp: VFGrasp, d_left, d_right, face) -> np.ndarray:

@@ -85,8 +85,7 @@ from ihmkit.hw.dynamixel.control_table import (
     velocity_to_rad_s,
 )
 from ihmkit.hw.interfaces import Clock, OperatingMode
-from ihmkit.hw.safety import EndPolicy
-from ihmkit.hw.safety._policy import report_failures
+from ihmkit.hw.safety import EndPolicy, report_failures
 
 __all__ = ["DynamixelBus"]
 
