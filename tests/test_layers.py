@@ -216,11 +216,6 @@ def _listing(violations) -> str:
 
 # -- the rules hold in ihmkit ---------------------------------------------------------------
 
-#: (importer, private module) pairs inside ``ihmkit/hw`` that are reported, not failed,
-#: until the hw rewrite of issue 7 lands (hw is being rebuilt by others): then delete
-#: them. Any other private import across packages fails, in hw as anywhere else.
-PENDING_HW_REWRITE = {("ihmkit.hw.dynamixel", "ihmkit.hw.safety._policy")}
-
 
 def test_the_checker_sees_the_library():
     imports = collect_imports(LIBRARY)
@@ -237,11 +232,7 @@ def test_nothing_imports_upwards():
 
 def test_private_modules_stay_in_their_package():
     found = private_violations(collect_imports(LIBRARY), module_names(LIBRARY))
-    pending = [v for v in found if (v.imp.importer, v.imp.target) in PENDING_HW_REWRITE]
-    rest = [v for v in found if v not in pending]
-    assert not rest, "private modules imported across packages:\n" + _listing(rest)
-    if pending:
-        pytest.xfail("pending the hw rewrite (issue 7):\n" + _listing(pending))
+    assert not found, "private modules imported across packages:\n" + _listing(found)
 
 
 # -- the checker bites ------------------------------------------------------------------------
