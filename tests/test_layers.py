@@ -31,8 +31,6 @@ import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
-import pytest
-
 import ihmkit
 
 LIBRARY = Path(ihmkit.__file__).resolve().parent
