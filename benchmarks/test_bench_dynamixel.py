@@ -7,7 +7,8 @@ import pytest
 
 from ihmkit.hw.dynamixel import DynamixelBus
 from ihmkit.hw.dynamixel.control_table import MotorConfig
-from ihmkit.hw.dynamixel.emulator import DxlEmulator, ManualClock
+from ihmkit.hw.dynamixel.emulator import DxlEmulator
+from ihmkit.sim import SimClock
 
 pytest.importorskip("dynamixel_sdk")
 
@@ -26,7 +27,7 @@ MOTORS = {
 @pytest.fixture(params=[2.0, 1.0], ids=["protocol2", "protocol1"])
 def rig(request):
     servos, motors = MOTORS[request.param]
-    clock = ManualClock()  # frozen time: the servos hold still, so every read is exact
+    clock = SimClock()  # frozen time: the servos hold still, so every read is exact
     with DxlEmulator(servos, protocol=request.param, clock=clock) as emu:
         bus = DynamixelBus.open(
             emu.port, 1_000_000, motors, protocol=request.param, latency_ms=16.0, clock=clock

@@ -55,6 +55,16 @@ class SimClock:
         finally:
             self._advancing = False
 
+    def advance_to(self, time: float) -> None:
+        """Move time forward to ``time`` (not before the present) and notify the listeners."""
+        time = check_scalar("time", time)
+        if time < self._t:
+            raise ConfigurationError(
+                f"SimClock.advance_to({time}) is before the present time {self._t}: "
+                "simulated time never goes backwards"
+            )
+        self.advance(time - self._t)
+
     def sleep(self, dt: float) -> None:
         """Like ``time.sleep``: advance by ``dt`` (negative waits are no waits)."""
         dt = float(dt)

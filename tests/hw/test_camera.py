@@ -20,6 +20,7 @@ from ihmkit.hw.camera import (  # noqa: E402
     marker_corners,
 )
 from ihmkit.hw.interfaces import PoseSource  # noqa: E402
+from ihmkit.sim import SimClock  # noqa: E402
 
 WIDTH, HEIGHT = 640, 480
 MARKER = 0.03  # m
@@ -107,18 +108,6 @@ def angle_error(a, b):
     return abs(math.remainder(a - b, 2 * math.pi))
 
 
-class ManualClock:
-    def __init__(self):
-        self.now = 0.0
-
-    def __call__(self):
-        return self.now
-
-    def advance(self, seconds):
-        """A sleep on this clock."""
-        self.now += seconds
-
-
 class FrameQueue:
     """A VideoCapture-like source: read() -> (ok, image); (False, None) when empty."""
 
@@ -163,7 +152,7 @@ def test_full_3d_marker_pose_without_offset(rng):
 
 
 def test_source_fuses_two_markers(rng):
-    clock = ManualClock()
+    clock = SimClock()
     (x, y, theta), hand_obj = random_object_pose(rng)
     frames = FrameQueue([render(hand_obj, ids=(7, 3))])
     with ArucoPoseSource(frames, setup(), clock=clock) as source:
@@ -179,7 +168,7 @@ def test_source_fuses_two_markers(rng):
 def test_frame_without_marker_gives_no_pose():
     empty = np.full((HEIGHT, WIDTH), 110, dtype=np.uint8)
     assert estimate_object_poses(empty, setup()) == {}
-    with ArucoPoseSource(lambda: empty, setup(), clock=ManualClock()) as source:
+    with ArucoPoseSource(lambda: empty, setup(), clock=SimClock()) as source:
         assert not source.update()
         assert source.frames_without_pose == 1
         with pytest.raises(StaleFeedbackError, match="no object pose yet"):
@@ -203,14 +192,14 @@ def test_colour_frames_are_accepted(rng):
 
 
 def test_camera_goes_stale(rng):
-    clock = ManualClock()
+    clock = SimClock()
     _, hand_obj = random_object_pose(rng)
     frames = FrameQueue([render(hand_obj)])
     with ArucoPoseSource(frames, setup(), max_age=0.1, clock=clock) as source:
         assert source.update()
-        clock.now = 0.05
+        clock.advance_to(0.05)
         assert source.latest().stamp == 0.0
-        clock.now = 0.5
+        clock.advance_to(0.5)
         assert not source.update()  # the camera delivers nothing any more
         with pytest.raises(StaleFeedbackError, match="s old"):
             source.latest()
@@ -351,8 +340,8 @@ def test_open_reads_a_video_file(tmp_path, rng):
     for _ in range(2):
         writer.write(frame)
     writer.release()
-    clock = ManualClock()
-    with ArucoPoseSource.open(str(path), setup(), clock=clock, sleep=clock.advance) as source:
+    clock = SimClock()
+    with ArucoPoseSource.open(str(path), setup(), clock=clock, sleep=clock.sleep) as source:
         assert source.update()
         pose = source.latest().pose
         assert math.hypot(pose.x - x, pose.y - y) < 1e-3  # through JPEG compression
@@ -375,9 +364,9 @@ def test_video_file_plays_at_its_frame_rate(tmp_path, file_fps, fps):
     """Each frame is handed out at its own time (or at ``fps``), not as fast as it decodes."""
     blank = np.zeros((48, 64, 3), np.uint8)
     path = write_video(tmp_path / "v.avi", [blank] * 12, file_fps, (64, 48))
-    clock = ManualClock()
-    clock.now = 100.0
-    player = VideoFilePlayer(cv2.VideoCapture(str(path)), fps=fps, clock=clock, sleep=clock.advance)
+    clock = SimClock()
+    clock.advance_to(100.0)
+    player = VideoFilePlayer(cv2.VideoCapture(str(path)), fps=fps, clock=clock, sleep=clock.sleep)
     times = []
     while player.read()[0]:
         times.append(clock.now - 100.0)
@@ -412,7 +401,7 @@ def test_video_file_read_as_fast_as_it_decodes_on_request(tmp_path):
         raise AssertionError("realtime=False must not wait")
 
     with ArucoPoseSource.open(
-        str(path), setup(), realtime=False, clock=ManualClock(), sleep=no_sleep
+        str(path), setup(), realtime=False, clock=SimClock(), sleep=no_sleep
     ) as source:
         for _ in range(3):
             source.update()
@@ -423,10 +412,10 @@ def test_stale_pose_says_the_video_ended(tmp_path, rng):
     _, hand_obj = random_object_pose(rng)
     frame = cv2.cvtColor(render(hand_obj), cv2.COLOR_GRAY2BGR)
     path = write_video(tmp_path / "v.avi", [frame])
-    clock = ManualClock()
-    with ArucoPoseSource.open(str(path), setup(), clock=clock, sleep=clock.advance) as source:
+    clock = SimClock()
+    with ArucoPoseSource.open(str(path), setup(), clock=clock, sleep=clock.sleep) as source:
         assert source.update() and not source.update()
-        clock.now += 1.0
+        clock.advance(1.0)
         with pytest.raises(StaleFeedbackError, match="video file has ended"):
             source.latest(0.1)
 

@@ -25,18 +25,8 @@ from ihmkit.hw.interfaces import (
     PoseSource,
     ServoBus,
 )
+from ihmkit.sim import SimClock
 from ihmkit.state import Finger, Friction, Pose2D
-
-
-class ManualClock:
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def __call__(self) -> float:
-        return self.t
-
-    def sleep(self, dt: float) -> None:
-        self.t += dt
 
 
 @pytest.fixture
@@ -53,7 +43,7 @@ READS = ("read_positions", "read_velocities", "read_currents")
 
 
 def test_fakes_implement_the_protocols():
-    clock = ManualClock()
+    clock = SimClock()
     assert isinstance(FakeServoBus([FakeMotor("a", 1)]), ServoBus)
     assert isinstance(FakeFrictionBoard(clock.sleep), FrictionBoard)
     assert isinstance(FakeGripper(), GripperBoard)
@@ -114,7 +104,7 @@ def test_velocity_and_current_modes_integrate_and_stop_at_limits(two_servo_bus):
 
 
 def test_lazy_clock_advances_motion():
-    clock = ManualClock()
+    clock = SimClock()
     bus = FakeServoBus([FakeMotor("a", 1, time_constant=0.01)], clock=clock)
     bus.set_torque(True)
     bus.write_goal_positions({"a": 0.3})
@@ -242,7 +232,7 @@ def test_position_noise_is_seeded():
 
 
 def test_friction_board_switch_takes_simulated_time():
-    clock = ManualClock()
+    clock = SimClock()
     board = FakeFrictionBoard(clock.sleep, switch_delay=0.5)
     assert board.read_friction() == {Finger.LEFT: Friction.HIGH, Finger.RIGHT: Friction.HIGH}
     board.set_friction(Finger.LEFT, Friction.LOW)
@@ -262,7 +252,7 @@ def test_friction_board_switch_takes_simulated_time():
     ids=["drop", "corrupt", "disconnect"],
 )
 def test_friction_board_faults(inject, error):
-    clock = ManualClock()
+    clock = SimClock()
     board = FakeFrictionBoard(clock.sleep)
     inject(board)
     with pytest.raises(error):
@@ -274,7 +264,7 @@ def test_friction_board_faults(inject, error):
 
 
 def test_friction_board_unconfirmed_switch_is_an_error():
-    clock = ManualClock()
+    clock = SimClock()
     board = FakeFrictionBoard(clock.sleep)
     board.fail_next(1, on="read")  # the confirmation is lost
     with pytest.raises(CommTimeoutError):
@@ -301,7 +291,7 @@ def test_gripper_rate_limit_and_limits():
 
 
 def test_pose_source_staleness_and_noise():
-    clock = ManualClock()
+    clock = SimClock()
     src = FakePoseSource(clock, max_age=0.1)
     with pytest.raises(StaleFeedbackError, match="no pose"):
         src.latest()
@@ -329,7 +319,7 @@ def test_pose_source_staleness_and_noise():
 
 @pytest.mark.parametrize("max_age", ["x", -0.1, float("nan"), None], ids=repr)
 def test_pose_source_refuses_a_bad_max_age(max_age):
-    src = FakePoseSource(ManualClock())
+    src = FakePoseSource(SimClock())
     src.push(Pose2D(0.0, 0.1, 0.0))
     if max_age is None:
         assert src.latest(max_age).pose.y == 0.1  # None: the default bound
@@ -365,7 +355,7 @@ def test_a_bare_str_of_names_is_refused(two_servo_bus):
 
 
 def test_pose_source_faults():
-    clock = ManualClock()
+    clock = SimClock()
     src = FakePoseSource(clock)
     src.push(Pose2D(0.0, 0.1, 0.0))
     src.disconnect()
@@ -413,7 +403,7 @@ def test_bus_watchdog_leaves_position_modes_alone():
 
 
 def test_gripper_with_lazy_clock():
-    clock = ManualClock()
+    clock = SimClock()
     grip = FakeGripper(0.02, max_rate=0.01, clock=clock)
     grip.command_separation(0.03)
     clock.sleep(0.5)

@@ -25,21 +25,15 @@ from ihmkit.hw.safety import (
     apply_end_policy,
     read_run_log,
 )
+from ihmkit.sim import SimClock
 from ihmkit.state import FrictionMode, Pose2D
 
 
-class ManualClock:
-    def __init__(self, bus=None) -> None:
-        self.t = 0.0
-        self.bus = bus
-
-    def __call__(self) -> float:
-        return self.t
-
-    def sleep(self, dt: float) -> None:
-        self.t += dt
-        if self.bus is not None:
-            self.bus.step(dt)
+def stepping_clock(bus):
+    """A simulated clock that moves the fake bus with it."""
+    clock = SimClock()
+    clock.subscribe(lambda before, after: bus.step(after - before))
+    return clock
 
 
 @pytest.fixture
@@ -106,7 +100,7 @@ def test_hold_falls_back_to_torque_off(bus):
 
 
 def test_park_then_release(bus):
-    clock = ManualClock(bus)
+    clock = stepping_clock(bus)
     park = {"left": 0.3, "right": -0.2}
     failures = apply_end_policy(
         bus, EndPolicy.PARK_THEN_RELEASE, park_positions=park, clock=clock, sleep=clock.sleep
@@ -119,7 +113,7 @@ def test_park_then_release(bus):
 
 
 def test_park_deadline_bounds_the_wait(bus):
-    clock = ManualClock()  # the bus never moves: the park can never finish
+    clock = SimClock()  # the bus never moves: the park can never finish
     steps = []
     failures = apply_end_policy(
         bus,
@@ -205,7 +199,7 @@ def test_hold_writes_the_goal_before_changing_the_mode(bus):
 
 
 def test_park_writes_the_goal_before_changing_the_mode(bus):
-    clock = ManualClock(bus)
+    clock = stepping_clock(bus)
     log = CallLog(bus)
     park = {"left": 0.3, "right": -0.2}
     failures = apply_end_policy(
@@ -279,10 +273,10 @@ def test_guard_applies_once(bus):
 
 
 def test_watchdog():
-    clock = ManualClock()
+    clock = SimClock()
     dog = Watchdog(0.1, clock=clock, name="pose")
     dog.check()
-    clock.t = 0.15
+    clock.advance_to(0.15)
     with pytest.raises(StaleFeedbackError, match="no feedback yet"):
         dog.check()
     dog.feed(0.12)
@@ -300,7 +294,7 @@ def test_watchdog():
 
 @pytest.mark.parametrize("now", ["x", float("nan"), [1.0]], ids=repr)
 def test_watchdog_refuses_a_bad_time(now):
-    dog = Watchdog(0.1, clock=ManualClock())
+    dog = Watchdog(0.1, clock=SimClock())
     with pytest.raises(ConfigurationError, match="now"):
         dog.check(now)
     with pytest.raises(ConfigurationError, match="now"):
@@ -333,10 +327,10 @@ class Sample:
 
 
 def test_run_log_records_numpy_dataclasses_enums(tmp_path):
-    clock = ManualClock()
+    clock = SimClock()
     path = tmp_path / "x.jsonl"
     with RunLog(path, clock=clock, fsync=True) as log:
-        clock.t = 1.5
+        clock.advance_to(1.5)
         log.write(
             {
                 "arr": np.array([[1.0, 2.0], [3.0, np.nan]]),

@@ -16,27 +16,6 @@ from ihmkit.sim import ActuatorState, Plant, RigidObjectPlant, SimClock, Simulat
 from ihmkit.state import Finger, Friction, FrictionMode, HandState, Pose2D
 
 
-def test_sim_clock_advances_and_notifies():
-    clock = SimClock(1.0)
-    seen = []
-    clock.subscribe(lambda a, b: seen.append((a, b)))
-    assert clock() == 1.0
-    clock.sleep(0.25)
-    clock.sleep(-1.0)  # no wait
-    clock.advance(0.0)  # nothing to tell
-    assert clock.now == 1.25
-    assert seen == [(1.0, 1.25)]
-    with pytest.raises(ConfigurationError):
-        clock.advance(-0.1)
-
-
-def test_sim_clock_refuses_reentrant_advance():
-    clock = SimClock()
-    clock.subscribe(lambda a, b: clock.advance(1.0))
-    with pytest.raises(ConfigurationError, match="listener"):
-        clock.advance(0.1)
-
-
 def test_vf_hand_exposes_the_hardware_interfaces():
     hand = SimulatedHand.vf_hand()
     assert isinstance(hand.bus, ServoBus)

@@ -9,6 +9,7 @@ deterministic runs. No I/O here: the emulator module speaks the wire protocols.
 from __future__ import annotations
 
 import threading
+import warnings
 
 from ihmkit.errors import ConfigurationError
 from ihmkit.hw.dynamixel import _wire
@@ -18,7 +19,10 @@ __all__ = ["EmulatedServo", "ManualClock"]
 
 
 class ManualClock:
-    """A simulated clock for deterministic emulation: call :meth:`advance` to move time.
+    """Deprecated: use :class:`ihmkit.sim.SimClock`, the one simulated clock.
+
+    Kept for one release so that code written against the emulator keeps running; it
+    warns on construction. Call :meth:`advance` to move time.
 
     Parameters
     ----------
@@ -27,6 +31,11 @@ class ManualClock:
     """
 
     def __init__(self, start: float = 0.0) -> None:
+        warnings.warn(
+            "ihmkit.hw.dxl_emulator.ManualClock is deprecated; use ihmkit.sim.SimClock",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         self._now = float(start)
         self._lock = threading.Lock()
 

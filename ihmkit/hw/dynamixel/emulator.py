@@ -112,7 +112,7 @@ class DxlEmulator:
         ``2.0`` or ``1.0``.
     clock : callable, optional
         Time source for the motion model, s (``time.monotonic`` by default; a
-        :class:`ManualClock` for simulated time).
+        :class:`ihmkit.sim.SimClock` for simulated time).
     positions : Mapping[int, int], optional
         Initial position ticks per ID (centre tick by default).
     reply_delay : float

@@ -6,7 +6,7 @@
     @pytest.mark.parametrize("rig", [{"tries": 2}], indirect=True)
 
 ``emu`` takes :class:`~ihmkit.hw.board.BoardEmulator` keywords (plus ``manual_clock``:
-drive the emulator from the test's ``clock`` fixture, a :class:`ManualClock`); ``rig``
+drive the emulator from the test's ``clock`` fixture, a :class:`~ihmkit.sim.SimClock`); ``rig``
 takes :meth:`~ihmkit.hw.board.SerialBoard.open` keywords.
 """
 
@@ -17,19 +17,10 @@ import pytest
 pytest.importorskip("serial")
 
 from ihmkit.hw.board import BoardEmulator, SerialBoard  # noqa: E402
+from ihmkit.sim import SimClock  # noqa: E402
 
 SWITCH = 0.05  # s, emulated friction-servo travel (the real one: about 0.5 s)
 REPLY = 0.2  # s, generous reply timeout for a loaded CI machine
-
-
-class ManualClock:
-    """A clock that moves only when a test sets ``now``."""
-
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        return self.now
 
 
 @dataclass
@@ -49,7 +40,7 @@ class Rig:
 @pytest.fixture
 def clock():
     """The test's manual clock (the emulator's, with ``manual_clock``)."""
-    return ManualClock()
+    return SimClock()
 
 
 @pytest.fixture

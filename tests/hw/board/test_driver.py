@@ -50,14 +50,14 @@ def test_friction_set_and_confirm(rig):
 @pytest.mark.parametrize("emu", [{"switch_time": 0.5, "manual_clock": True}], indirect=True)
 def test_confirmation_waits_for_the_servo(emu, clock):
     # The emulated servos move only when the manual clock advances.
-    clock.now = 10.0  # power-up move done
+    clock.advance_to(10.0)  # power-up move done
     with SerialBoard.open(
         emu.port, reply_timeout=0.05, switch_timeout=0.05, tries=2, port_lister=list
     ) as b:
         b.set_friction(Finger.LEFT, Friction.HIGH)  # already there: confirmed at once
         with pytest.raises(CommTimeoutError):
             b.set_friction(Finger.LEFT, Friction.LOW)  # servo frozen: never confirmed
-        clock.now = 10.6
+        clock.advance_to(10.6)
         b.set_friction(Finger.LEFT, Friction.LOW)  # arrived: confirmed at once
         assert b.read_friction()[Finger.LEFT] is Friction.LOW
 
@@ -84,15 +84,15 @@ def test_gripper_moves_with_speed_limit(rig, clock):
     b = rig.board
     assert b.read_separation() == pytest.approx((0.05, 0.0))
     b.command_separation(0.03)
-    clock.now = 0.1
+    clock.advance_to(0.1)
     sep, rate = b.read_separation()
     assert sep == pytest.approx(0.045, abs=1e-6)
     assert rate == pytest.approx(-0.05, abs=1e-6)
     b.stop()
-    clock.now = 1.0
+    clock.advance_to(1.0)
     assert b.read_separation() == pytest.approx((0.045, 0.0), abs=1e-6)
     b.command_separation(0.06)
-    clock.now = 2.0
+    clock.advance_to(2.0)
     assert b.read_separation() == pytest.approx((0.06, 0.0), abs=1e-6)
 
 

@@ -6,14 +6,15 @@ Protocol 1.0 MX/RX series); tests on one device only mark it with ``X_ONLY`` or
 import pytest
 
 from ihmkit.hw.dynamixel import DynamixelBus
-from ihmkit.hw.dynamixel.emulator import DxlEmulator, ManualClock
+from ihmkit.hw.dynamixel.emulator import DxlEmulator
+from ihmkit.sim import SimClock
 
 from .rigs import BAUD, LATENCY_MS, SETUPS
 
 
 @pytest.fixture
 def clock():
-    return ManualClock()
+    return SimClock()
 
 
 @pytest.fixture

@@ -282,3 +282,12 @@ def test_truncate_counts_only_replies_that_carry_data(port_factory, protocol):
         nparams = (rx[5] | rx[6] << 8) - 4 if protocol == 2.0 else rx[3] - 2
         assert nparams == 1  # this reply was the one cut short
         assert ph.read2ByteTxRx(port, dxl_id, 0)[1:] == (0, 0)  # and only this one
+
+
+def test_the_old_manual_clock_still_works_and_says_it_is_deprecated():
+    from ihmkit.hw.dxl_emulator import ManualClock
+
+    with pytest.warns(DeprecationWarning, match="ihmkit.sim.SimClock"):
+        clock = ManualClock(1.0)
+    clock.advance(0.5)
+    assert clock() == 1.5
