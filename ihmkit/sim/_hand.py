@@ -15,6 +15,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -23,7 +24,7 @@ from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError, StaleFeedbackError
 from ihmkit.hw.fakes import FakeFrictionBoard, FakeGripper, FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.sim._clock import SimClock
-from ihmkit.sim._plant import ActuatorState, Plant
+from ihmkit.sim._plant import ActuatorState, ImposedMotion, Plant
 from ihmkit.sim.plants._rigid import RigidObjectPlant
 from ihmkit.state import Finger, FrictionMode, HandState, Pose2D
 
@@ -59,6 +60,9 @@ class SimulatedHand:
         Longest integration step, s.
     pose_period : float or None
         Camera frame period, s (30 fps by default); None pushes a pose every substep.
+    pose_latency : float
+        Camera latency, s: a frame captured at ``t`` reaches the pose source at
+        ``t + pose_latency``, stamped with its capture time ``t`` (0: at once).
     """
 
     def __init__(
@@ -72,6 +76,7 @@ class SimulatedHand:
         pose_source: FakePoseSource | None = None,
         max_substep: float = 0.002,
         pose_period: float | None = 1.0 / 30.0,
+        pose_latency: float = 0.0,
     ) -> None:
         if not isinstance(bus, FakeServoBus):
             raise ConfigurationError(f"bus must be a FakeServoBus, got {bus!r}")
@@ -98,6 +103,8 @@ class SimulatedHand:
         self.pose_period = (
             None if pose_period is None else check_scalar("pose_period", pose_period, positive=True)
         )
+        self.pose_latency = check_scalar("pose_latency", pose_latency, nonnegative=True)
+        self._in_flight: deque[tuple[float, Pose2D, float]] = deque()
         self._events: list[_Event] = []
         self._order = itertools.count()
         self._next_frame = self.clock()
@@ -149,12 +156,21 @@ class SimulatedHand:
         if self.pose_source is None or self.plant is None:
             return
         if self.pose_period is None:
-            self.pose_source.push(self.plant.object_pose, stamp=t)
-            return
-        if t + 1e-12 >= self._next_frame:
-            self.pose_source.push(self.plant.object_pose, stamp=t)
+            self._capture(t)
+        elif t + 1e-12 >= self._next_frame:
+            self._capture(t)
             while self._next_frame <= t + 1e-12:
                 self._next_frame += self.pose_period
+        flight = self._in_flight
+        while flight and flight[0][0] <= t + 1e-12:
+            _, pose, stamp = flight.popleft()
+            self.pose_source.push(pose, stamp=stamp)
+
+    def _capture(self, t: float) -> None:
+        if self.pose_latency > 0.0:
+            self._in_flight.append((t + self.pose_latency, self.plant.object_pose, t))
+        else:
+            self.pose_source.push(self.plant.object_pose, stamp=t)
 
     def actuators(self, time: float | None = None) -> ActuatorState:
         """Ground-truth actuator state (what the plant sees), bypassing faults."""
@@ -171,12 +187,18 @@ class SimulatedHand:
             torque=MappingProxyType({n: s["torque"] for n, s in states.items()}),
             friction=friction,
             separation=None if self.gripper is None else self.gripper.true_separation,
+            modes=MappingProxyType({n: s["mode"] for n, s in states.items()}),
         )
 
     def _step_plant(self, dt: float, t: float) -> None:
         assert self.plant is not None
         imposed = self.plant.step(dt, self.actuators(t))
-        if imposed:
+        if isinstance(imposed, ImposedMotion):
+            if imposed.positions:
+                self.bus.set_present_positions(imposed.positions)
+            if imposed.velocities:
+                self.bus.set_present_velocities(imposed.velocities)
+        elif imposed:
             self.bus.set_present_positions(imposed)
 
     # ---- what a controller sees -----------------------------------------------------
@@ -241,13 +263,15 @@ class SimulatedHand:
         switch_delay: float = 0.5,
         left: FakeMotor | None = None,
         right: FakeMotor | None = None,
+        friction: FrictionMode | None = None,
         **kwargs,
     ) -> SimulatedHand:
         """A simulated VF hand: servos ``left`` (id 20) and ``right`` (id 21), a friction
         board and a camera pose source.
 
         Without a plant the object is a :class:`RigidObjectPlant` that sits between the
-        fingertips. ``kwargs`` go to the constructor.
+        fingertips. ``friction`` is the surfaces' initial mode (both high by default).
+        ``kwargs`` go to the constructor (``pose_period``, ``pose_latency``, ...).
         """
         clock = clock if clock is not None else SimClock()
         left = left or FakeMotor(
@@ -257,7 +281,10 @@ class SimulatedHand:
             "right", 21, min_position=0.0, max_position=math.pi, position=math.radians(70.0)
         )
         bus = FakeServoBus([left, right], seed=seed)
-        board = FakeFrictionBoard(clock.sleep, switch_delay=switch_delay)
+        initial = (
+            None if friction is None else {Finger.LEFT: friction.left, Finger.RIGHT: friction.right}
+        )
+        board = FakeFrictionBoard(clock.sleep, switch_delay=switch_delay, initial=initial)
         source = FakePoseSource(clock, noise=pose_noise, seed=seed)
         if plant is None:
             plant = RigidObjectPlant(_between_fingertips(left.name, right.name))

@@ -11,8 +11,15 @@ import pytest
 
 from ihmkit.errors import ConfigurationError, DisconnectedError, StaleFeedbackError
 from ihmkit.hw.fakes import FakeFrictionBoard, FakeMotor, FakePoseSource, FakeServoBus
-from ihmkit.hw.interfaces import FrictionBoard, PoseSource, ServoBus
-from ihmkit.sim import ActuatorState, Plant, RigidObjectPlant, SimClock, SimulatedHand
+from ihmkit.hw.interfaces import FrictionBoard, OperatingMode, PoseSource, ServoBus
+from ihmkit.sim import (
+    ActuatorState,
+    ImposedMotion,
+    Plant,
+    RigidObjectPlant,
+    SimClock,
+    SimulatedHand,
+)
 from ihmkit.state import Finger, Friction, FrictionMode, HandState, Pose2D
 
 
@@ -100,6 +107,60 @@ def test_plant_may_block_a_finger():
     bus.write_goal_positions({"a": 1.0})
     hand.step(1.0)
     assert bus.read_positions()["a"] == pytest.approx(0.5)
+
+
+def test_plant_may_impose_velocities_too():
+    class Wall:
+        object_pose = Pose2D(0.0, 0.1, 0.0)
+
+        def step(self, dt, act):
+            assert act.modes["a"] is OperatingMode.CURRENT_BASED_POSITION
+            if act.positions["a"] > 0.5:
+                return ImposedMotion({"a": 0.5}, {"a": 0.0})
+            return ImposedMotion({})
+
+    bus = FakeServoBus([FakeMotor("a", 1)])
+    hand = SimulatedHand(bus, plant=Wall())
+    bus.set_torque(True)
+    bus.write_goal_positions({"a": 1.0})
+    hand.step(0.3)
+    assert bus.read_positions()["a"] == pytest.approx(0.5)
+    assert bus.read_velocities()["a"] == 0.0  # blocked: reads zero
+    free = FakeServoBus([FakeMotor("a", 1)])  # the same without the wall keeps moving
+    SimulatedHand(free, plant=RigidObjectPlant(lambda act: Pose2D(0.0, 0.0, 0.0)))
+    free.set_torque(True)
+    free.write_goal_positions({"a": 1.0})
+    free.step(0.05)
+    assert free.read_velocities()["a"] > 1.0
+
+
+def test_camera_latency_delivers_frames_late_stamped_at_capture():
+    def pose_of(act):
+        return Pose2D(act.time, 0.0, 0.0)  # the pose says when it was true
+
+    bus = FakeServoBus([FakeMotor("a", 1)])
+    clock = SimClock()
+    hand = SimulatedHand(
+        bus,
+        clock=clock,
+        plant=RigidObjectPlant(pose_of),
+        pose_source=FakePoseSource(clock),
+        pose_period=0.1,
+        pose_latency=0.25,
+    )
+    with pytest.raises(StaleFeedbackError):
+        hand.pose_source.latest()  # the first frame is still in flight
+    hand.step(0.24)
+    with pytest.raises(StaleFeedbackError):
+        hand.pose_source.latest()
+    hand.step(0.02)
+    got = hand.pose_source.latest()
+    assert got.stamp == pytest.approx(0.0) and got.pose.x == pytest.approx(0.0)
+    hand.step(0.5)  # t = 0.76: the frame captured at 0.5 has arrived, 0.6 has not
+    got = hand.pose_source.latest()
+    assert got.stamp == pytest.approx(0.5) and got.pose.x == pytest.approx(0.5)
+    with pytest.raises(ConfigurationError):
+        SimulatedHand(FakeServoBus([FakeMotor("a", 1)]), pose_latency=-0.1)
 
 
 def test_rigid_plant_twist():

@@ -393,6 +393,13 @@ class FakeServoBus(_Clocked):
         for n in self._select(list(positions)):
             self._servos[n].position = check_scalar(f"positions[{n!r}]", positions[n])
 
+    def set_present_velocities(self, velocities: Mapping[str, float]) -> None:
+        """Present velocities imposed from outside (a plant's contact), rad/s, until the
+        next step (a finger a contact blocks reads 0)."""
+        self._sync()
+        for n in self._select(list(velocities)):
+            self._servos[n].velocity = check_scalar(f"velocities[{n!r}]", velocities[n])
+
     def true_state(self, name: str) -> dict[str, object]:
         """Ground truth of one servo (for tests and plants): bypasses every fault."""
         s = self._servos[self._select([name])[0]]
