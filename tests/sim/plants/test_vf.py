@@ -268,3 +268,99 @@ def test_vf_sim_hand_servos_read_angles_plus_offsets_and_stop_at_the_limits():
     assert hand.bus.motor("right").min_position == pytest.approx(lim_r[0] - 0.02)
     assert hand.hand_state(require_pose=False).friction == FrictionMode.SLIDE_ON_RIGHT
     assert isinstance(hand.true_pose, Pose2D)
+
+
+# ---- the hand-level imperfections ------------------------------------------------------
+def test_surface_switch_takes_the_documented_time():
+    hand = vf_sim_hand(SQUARE, START, imperfections=VFImperfections(), seed=0)
+    t0 = hand.clock()
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.HIGH)
+    assert hand.clock() - t0 == pytest.approx(0.5)
+    hand = vf_sim_hand(SQUARE, START, imperfections=NONE, seed=0)
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.HIGH)
+    assert hand.clock() == 0.0
+
+
+def _camera_errors(imp, seed, n=300):
+    hand = vf_sim_hand(SQUARE, START, imperfections=imp, seed=seed)
+    hand.step(0.1)  # the first frame arrives after the latency
+    errs, stamps = [], []
+    for _ in range(n):
+        hand.step(1.0 / imp.camera_fps)
+        seen = hand.pose_source.latest()
+        truth = hand.true_pose  # the object does not move: latency shows in stamps only
+        errs.append((seen.pose.x - truth.x, seen.pose.y - truth.y, seen.pose.theta - truth.theta))
+        stamps.append(hand.clock() - seen.stamp)
+    return np.array(errs), np.array(stamps)
+
+
+def test_camera_noise_has_the_documented_spread_and_is_seeded():
+    imp = VFImperfections()
+    errs, _ = _camera_errors(imp, seed=5)
+    np.testing.assert_allclose(errs.std(axis=0), imp.camera_noise, rtol=0.15)
+    again, _ = _camera_errors(imp, seed=5)
+    np.testing.assert_array_equal(errs, again)
+    other, _ = _camera_errors(imp, seed=6)
+    assert not np.array_equal(errs, other)
+    clean, _ = _camera_errors(NONE, seed=5)
+    assert np.all(clean == 0.0)
+
+
+def test_camera_latency_ages_every_frame_by_at_least_the_latency():
+    imp = VFImperfections()
+    _, ages = _camera_errors(imp, seed=1, n=60)
+    period = 1.0 / imp.camera_fps
+    assert np.all(ages >= imp.camera_latency - 1e-9)
+    assert np.all(ages <= imp.camera_latency + period + 1e-9)
+    _, ages = _camera_errors(NONE, seed=1, n=60)
+    assert np.all(ages <= 1.0 / NONE.camera_fps + 1e-9)
+
+
+def test_calibration_offsets_make_the_model_misplace_the_object():
+    imp = VFImperfections(
+        camera_noise=(0.0, 0.0, 0.0), camera_latency=0.0, calibration_offsets=(0.0, 0.0)
+    )
+    base = vf_sim_hand(SQUARE, START, imperfections=imp, seed=0)
+    imp = VFImperfections(
+        camera_noise=(0.0, 0.0, 0.0),
+        camera_latency=0.0,
+        calibration_offsets=(math.radians(0.1), 0.0),
+    )
+    hand = vf_sim_hand(SQUARE, START, imperfections=imp, seed=0)
+    assert hand.true_pose == base.true_pose  # the same object ...
+    read = hand.bus.read_positions()
+    assert read["left"] - hand.plant.finger_angles[0] == pytest.approx(math.radians(0.1))
+    # ... which the model, told the readings, puts millimetres away (REFERENCE.md sec. 1:
+    # 1.6-4.7 mm of position per 0.1 deg of finger angle)
+    tl, tr = read["left"], read["right"]
+    model = _model_pose_from_angles(SQUARE, tl, tr, START.face)
+    err = model.distance_to(hand.true_pose)
+    assert 1e-3 < err < 8e-3
+
+
+def _model_pose_from_angles(grasp, th_l, th_r, face):
+    """The kinematics' pose for finger angles (flat on the left): the closure is linear in
+    ``d_L`` once both angles are known (corner ``V`` on the right pad)."""
+    f, h = grasp.faces, grasp.hand
+    w, fw = h.palm_width, h.pad_thickness
+    ul = np.array([math.cos(th_l), math.sin(th_l)])
+    nl = np.array([math.sin(th_l), -math.cos(th_l)])
+    mr = np.array([-math.sin(th_r), math.cos(th_r)])
+    j = np.array([w, 0.0])
+    rest = f.t_v[face] * ul + (fw + f.n_v[face]) * nl - j
+    d_left = (fw - rest @ mr) / (ul @ mr)
+    s, a = d_left + f.b_left[face], fw + f.a_left[face]
+    x = s * math.cos(th_l) + a * math.sin(th_l)
+    y = s * math.sin(th_l) - a * math.cos(th_l)
+    return Pose2D(x, y, th_l + f.alpha[face])
+
+
+def test_servo_speed_limit_bounds_the_fingers():
+    imp = VFImperfections(servo_max_speed=0.5)
+    hand = _slide_hand(imp=imp)
+    tl0 = hand.plant.finger_angles[0]
+    hand.bus.write_goal_positions({"left": tl0 - 0.3})
+    hand.step(0.2)
+    moved = tl0 - hand.plant.finger_angles[0]
+    assert moved == pytest.approx(0.5 * 0.2, rel=0.02)
+    assert abs(hand.bus.read_velocities()["left"]) <= 0.5 + 1e-9
