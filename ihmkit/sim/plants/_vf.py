@@ -5,27 +5,36 @@ The object is a rigid polygon between two fingers (VF paper, Sec. 2 and Fig. 2):
 * **slides** ({high, low} and {low, high}): the object sticks to the high-friction
   finger - it turns rigidly with it about its joint, which is Eq. (2) of the paper and
   its mirror - and the low-friction finger's pad keeps touching it;
-* **turns** ({high, high}): the object is pinned at one corner on each pad and the
-  palm, both fingers and the object form a four-bar linkage (the kinematics'
-  :func:`~ihmkit.kinematics.sweep_angles`); clockwise it pivots on the upper corner
-  of the face on the left finger, counter-clockwise on the lower one, and the turn
+* **turns** ({high, high}): the object is pinned at one corner on each pad, and palm,
+  fingers and object form a four-bar linkage (:mod:`ihmkit.sim.plants._vf_turn`, the
+  kinematics' :func:`~ihmkit.kinematics.sweep_angles`): clockwise it pivots on the
+  upper corner of the face on the left finger and the right contact ``V``,
+  counter-clockwise on the face's lower corner and the corner above ``V``; the turn
   ends when the next face lies flat on the left finger.
 
-Each substep one finger *drives* - a servo in a position mode, as the controller
-commands it - and the other, pushing in current mode (or unpowered), *follows*:
-the plant computes where the contact puts it and imposes that position and velocity
-through the seam (:class:`~ihmkit.sim.ImposedMotion`). A driver the object jams is
-imposed back where it was (it reads zero velocity). When both fingers are in a
-position mode, the one that moved drives. When the object would leave the fingers,
-pass a finger's limit or leave a pad, :meth:`VFPlant.step` raises
-:class:`~ihmkit.errors.GraspLostError` with the reason, and refuses every later step.
+Each substep one finger *drives* - a powered servo in a position (or velocity) mode,
+as the controller commands it - and the other, pushing in current mode (or unpowered),
+*follows*: the plant computes where the contact puts it and imposes that position and
+velocity through the seam (:class:`~ihmkit.sim.ImposedMotion`). A driver the object
+jams is imposed back where it was (it reads zero velocity). When both fingers are in a
+position mode, the one that moved more drives. When the object would leave the
+fingers, pass a finger's limit or leave a pad (its contact corner more than 2 mm past
+the hand's contact range, whose ends are the planner's limits), :meth:`VFPlant.step`
+raises :class:`~ihmkit.errors.GraspLostError` with the reason and refuses every later
+step, so the plant never continues from an impossible state.
 
-Friction modes outside the paper's three: in {low, low} the object stays flat on the
-finger it lies on (a face contact still carries a small object's weight,
-REFERENCE.md section 1). Entering a slide on the other finger, the object settles
-flat on the new holding finger about its contact corner there (the kinematics'
-"a friction switch moves the modelled object by up to a few millimetres"). A turn
-interrupted by a switch to a slide settles back flat on the nearer face.
+Decisions where the paper is silent: in {low, low} the object stays flat on the
+finger it lies on (a face contact still carries a small object's weight, REFERENCE.md
+section 1); entering a slide on the other finger, the object settles flat on the new
+holding pad about the corner that touches it (the kinematics' "a friction switch
+moves the modelled object by up to a few millimetres"); a turn interrupted by a slide
+settles flat on the nearer face; an unpowered finger neither drives nor drops the
+object (the run's controller powers the fingers before it moves them).
+
+The imperfections (:class:`VFImperfections`) that act here: the physical corner
+contact, slip of the sticking contact, tipping onto a corner, the tracking error of
+the position-controlled finger and the calibration offsets; the hand applies the
+others (:func:`~ihmkit.sim.vf_sim_hand`).
 """
 
 from __future__ import annotations
@@ -36,8 +45,9 @@ import random
 from ihmkit.errors import ConfigurationError, GraspLostError, InfeasibleStateError
 from ihmkit.kinematics import VFGrasp
 from ihmkit.sim._plant import ActuatorState, ImposedMotion
-from ihmkit.sim.plants._vf_contact import circle_meet, follower_angle, holding_angle
+from ihmkit.sim.plants._vf_contact import follower_angle, holding_angle
 from ihmkit.sim.plants._vf_imperfections import VFImperfections
+from ihmkit.sim.plants._vf_turn import Linkage
 from ihmkit.state import Finger, FingerSpaceState, Friction, Pose2D
 
 __all__ = ["VFPlant"]
@@ -45,8 +55,11 @@ __all__ = ["VFPlant"]
 _CURRENT = "current"  # OperatingMode.CURRENT.value: a finger that pushes, never drives
 _TWO_PI = 2.0 * math.pi
 _EPS = 1e-9
+_FLAT = 1e-4  # rad: a turn this close to the next face has laid the object flat on it
+_PAD_MARGIN = 0.002  # m: the pads reach this far beyond the contact range (the planner's)
+_TIP_RATE = 1.0  # rad/s at which the object tips onto a corner and settles back
+_SLIP_SCALE = 0.01  # m: slip_noise is the slip's standard deviation over this slide
 _APART = "the fingers opened wider than the object during a turn: it would fall"
-_FLAT = 1e-4  # rad: a turn within this of the next face has laid the object flat on it
 
 
 def _wrap(a: float) -> float:
@@ -65,16 +78,19 @@ class VFPlant:
     grasp : VFGrasp
         The TRUE hand and object (they may differ from what the controller is told).
     start : FingerSpaceState
-        Where the object starts; the fingers start at the closure of ``start`` on the
-        true grasp (:meth:`VFGrasp.finger_angles`), which :attr:`initial_positions`
-        gives as servo readings.
+        The start on the true grasp: the object lies flat on ``flat_on`` at the model's
+        pose of ``start`` (Eq. (1)), the holding finger at its closure angle and the
+        other finger where the contact puts it (:attr:`initial_positions` gives the
+        servo readings) - the closure's angle under the lab's contact model; under the
+        physical one (``corner_contact``) it may differ, and the model, told those
+        angles, puts the object up to a face length away.
     flat_on : Finger or str
         The finger the object starts flat on.
     imperfections : VFImperfections, optional
         The default imperfections when None; :meth:`VFImperfections.none` for the
-        perfect hand.
+        perfect hand, in which the plant follows the kinematics exactly.
     seed : int, optional
-        Seed of the plant's random imperfections.
+        Seed of the plant's random imperfections (the slip).
     left, right : str
         The servos' names on the bus.
     """
@@ -116,32 +132,38 @@ class VFPlant:
         self._range = hand.contact_range
         self._lim_l, self._lim_r = hand.theta_left_limits, hand.theta_right_limits
         self._off_l, self._off_r = imp.calibration_offsets
+        self._corner = imp.corner_contact
+        self._tip = imp.tip_angle
+        self._mu = imp.low_friction
+        self._slip, self._slip_noise = imp.slip_fraction, imp.slip_noise
+        self._track = imp.tracking_error
         self._verts = [(float(x), float(y)) for x, y in grasp.polygon.vertices]
         self._n = len(self._verts)
         f = grasp.faces
         self._f = {
             key: [float(v) for v in getattr(f, key)]
             for key in (
-                "length", "t_v", "n_v", "b_left", "a_left", "alpha", "b_right", "a_right",
-                "right_angle", "below_v", "above_v", "exterior_at_p1",
+                "length", "b_left", "a_left", "alpha", "b_right", "a_right", "right_angle",
+                "below_v", "above_v", "exterior_at_p1",
             )
         }  # fmt: skip
+        self._face_t = [[float(v) for v in row] for row in f.t_all]
+        self._face_n = [[float(v) for v in row] for row in f.n_all]
+        self._face_t_r = [[float(v) for v in row] for row in f.t_all_right]
+        self._face_n_r = [[float(v) for v in row] for row in f.n_all_right]
         self._v_index = [int(j) for j in f.v_index]
         self._th_l, self._th_r = float(th_l), float(th_r)
+        self._dev_l = self._dev_r = 0.0
         self.lost: str | None = None
         """Why the grasp was lost, or None while the object is held."""
-        self._turn: _Turn | None = None
+        self._turn: Linkage | None = None
         self._impose_all = False
         self._pose_cache: Pose2D | None = None
-        self._last_reading: tuple[float, float] | None = None
-        self._place_flat(
-            flat_on is Finger.LEFT,
-            start.face,
-            start.d_left if flat_on is Finger.LEFT else start.d_right,
-        )
-        res = self._solve_slide(hold_driver=True)
-        if isinstance(res, str):
-            raise ConfigurationError(f"cannot start the VF plant at {start}: {res}")
+        hold_left = flat_on is Finger.LEFT
+        self._place_flat(hold_left, start.face, start.d_left if hold_left else start.d_right)
+        why = self._solve_slide(hold_driver=True)
+        if why is not None:
+            raise ConfigurationError(f"cannot start the VF plant at {start}: {why}")
 
     # ---- what tests and hands read -----------------------------------------------
     @property
@@ -151,31 +173,43 @@ class VFPlant:
 
     @property
     def finger_angles(self) -> tuple[float, float]:
-        """True ``(theta_left, theta_right)``, rad (what the servos read minus offsets)."""
+        """True ``(theta_left, theta_right)`` of the fingers' links, rad."""
         return self._th_l, self._th_r
 
     @property
     def flat_on(self) -> Finger:
-        """The finger the object lies flat on (the left one during a turn)."""
+        """The finger the object lies on (the left one during a turn)."""
         return Finger.LEFT if self._hold_left else Finger.RIGHT
 
     @property
     def turning(self) -> float | None:
-        """During a turn, how far the object has turned from the face it started on, rad
-        (positive clockwise in the lab's naming); None when it lies flat."""
+        """During a turn, how far the object has turned from the face it started on,
+        rad (positive clockwise in the lab's naming); None when it lies on a face."""
         return None if self._turn is None else self._turn.progress
 
     @property
+    def tilt(self) -> float:
+        """How far the object has tipped onto a corner of its holding face, rad."""
+        return self._tilt
+
+    @property
+    def touching(self) -> tuple[int, float]:
+        """``(vertex, distance)``: the object corner on the sliding finger's pad (the
+        lab's ``V`` flat on the left, ``P0`` flat on the right, unless the physical
+        contact finds another) and its distance along that finger, m."""
+        return self._touch, self._d_touch
+
+    @property
     def state(self) -> FingerSpaceState:
-        """The true finger-space state: ``d_L``, ``d_R`` to the contact corners and the
-        face against the left finger (during a turn: the face it started from, with the
-        contact distances of the pins)."""
+        """The true finger-space state in the kinematics' convention: ``d_L`` / ``d_R``
+        are the distances along each finger to the model's contact corners (``P0`` of the
+        face against the left finger, ``V`` on the right, projected onto the finger when
+        it does not touch) and ``face`` the face against the left finger. During a turn,
+        the state it started from."""
         if self._turn is not None:
-            t = self._turn
-            return FingerSpaceState(t.d_left, t.d_right, self._face)
-        if self._hold_left:
-            return FingerSpaceState(self._d_hold, self._d_slide, self._face)
-        return FingerSpaceState(self._d_slide, self._d_hold, self._face)
+            return self._turn_start
+        dl, dr = self._model_distances()
+        return FingerSpaceState(dl, dr, self._face)
 
     @property
     def object_pose(self) -> Pose2D:
@@ -186,10 +220,7 @@ class VFPlant:
                 self._pose_cache = Pose2D(t.x, t.y, _wrap(t.theta))
             else:
                 lx, ly = self._lpos
-                if self._hold_left:
-                    th, ox = self._th_l, 0.0
-                else:
-                    th, ox = self._th_r, self._w
+                th, ox = (self._th_l, 0.0) if self._hold_left else (self._th_r, self._w)
                 c, s = math.cos(th), math.sin(th)
                 self._pose_cache = Pose2D(
                     ox + c * lx - s * ly, s * lx + c * ly, _wrap(th + self._lth)
@@ -198,62 +229,99 @@ class VFPlant:
 
     # ---- the object on its holding finger ----------------------------------------
     def _place_flat(self, hold_left: bool, face: int, d_hold: float) -> None:
-        """Put the object flat on the holding finger with its contact corner at
-        ``d_hold`` (Eq. (1) of the VF paper and its mirror)."""
-        f, fw = self._f, self._fw
-        self._hold_left, self._face, self._d_hold = hold_left, face, d_hold
-        if hold_left:
-            self._lpos = (d_hold + f["b_left"][face], -(fw + f["a_left"][face]))
-            self._lth = f["alpha"][face]
-            ids = [self._v_index[face]]  # the lab's contact corner V on the right pad
+        """Put the object flat on the holding finger with its contact corner (``P0``
+        on the left, ``V`` on the right) at ``d_hold``: Eq. (1) of the VF paper and its
+        mirror."""
+        self._hold_left, self._face, self._d_flat = hold_left, face, d_hold
+        self._tilt, self._pivot = 0.0, -1
+        self._tip_sgn, self._tip_goal = 0, (0.0, -1)
+        if self._corner:
+            self._ids = list(range(self._n))
+        elif hold_left:
+            self._ids = [self._v_index[face]]  # the lab's contact corner V on the right pad
         else:
-            self._lpos = (d_hold + f["b_right"][face], fw + f["a_right"][face])
-            self._lth = -f["right_angle"][face]
-            ids = [(face + 1) % self._n]  # the lower corner P0 of the face on the left pad
-        self._point_ids = ids
-        self._points = [self._local(i) for i in ids]
+            self._ids = [(face + 1) % self._n]  # P0, the face's lower corner, on the left pad
+        self._refresh()
+
+    def _flat_pose(self, hold_left, face, d):
+        f, fw = self._f, self._fw
+        if hold_left:
+            return d + f["b_left"][face], -(fw + f["a_left"][face]), f["alpha"][face]
+        return d + f["b_right"][face], fw + f["a_right"][face], -f["right_angle"][face]
+
+    def _refresh(self) -> None:
+        """The object's pose in the holding finger's frame and its contact candidates,
+        from the flat pose and the tilt about the pivot corner."""
+        lx, ly, lth = self._flat_pose(self._hold_left, self._face, self._d_flat)
+        if self._tilt != 0.0:
+            vx, vy = self._verts[self._pivot]
+            c, s = math.cos(lth), math.sin(lth)
+            px, py = lx + c * vx - s * vy, ly + s * vx + c * vy
+            c, s = math.cos(self._tilt), math.sin(self._tilt)
+            lx, ly = px + c * (lx - px) - s * (ly - py), py + s * (lx - px) + c * (ly - py)
+            lth += self._tilt
+        self._lpos, self._lth = (lx, ly), lth
+        self._points = [self._local(i) for i in self._ids]
         self._pose_cache = None
 
     def _local(self, i: int) -> tuple[float, float]:
-        """Vertex ``i`` in the holding finger's frame."""
+        """Vertex ``i`` in the holding finger's frame, m."""
         vx, vy = self._verts[i]
         c, s = math.cos(self._lth), math.sin(self._lth)
         lx, ly = self._lpos
         return lx + c * vx - s * vy, ly + s * vx + c * vy
 
+    def _hand_point(self, i: int) -> tuple[float, float]:
+        """Vertex ``i`` in the hand frame, m."""
+        px, py = self._local(i)
+        th, ox = (self._th_l, 0.0) if self._hold_left else (self._th_r, self._w)
+        c, s = math.cos(th), math.sin(th)
+        return ox + c * px - s * py, s * px + c * py
+
+    def _along(self, i: int, left: bool) -> float:
+        """Vertex ``i``'s distance along a finger (its projection on the finger's axis)."""
+        x, y = self._hand_point(i)
+        if left:
+            return x * math.cos(self._th_l) + y * math.sin(self._th_l)
+        return (x - self._w) * math.cos(self._th_r) + y * math.sin(self._th_r)
+
+    def _model_distances(self) -> tuple[float, float]:
+        k = self._face
+        p0, v = (k + 1) % self._n, self._v_index[k]
+        if self._hold_left:
+            return self._local(p0)[0], self._along(v, False)
+        return self._along(p0, True), self._local(v)[0]
+
     def _solve_slide(self, *, hold_driver: bool, angle: float | None = None) -> str | None:
         """Put the fingers where the contact says, the holding finger (``hold_driver``)
         or the sliding one at ``angle`` (default: where it is). Returns why the grasp is
-        lost, or None."""
+        lost, or None (and then the fingers have moved)."""
         w, fw, hl = self._w, self._fw, self._hold_left
         if hold_driver:
             th_h = (self._th_l if hl else self._th_r) if angle is None else angle
             res = follower_angle(hl, th_h, self._points, w, fw)
             if res is None:
                 return "an object corner reached the sliding finger's joint"
-            th_f, d_f, _ = res
+            th_f, d_f, i = res
         else:
             th_f = (self._th_r if hl else self._th_l) if angle is None else angle
             res = holding_angle(hl, th_f, self._points, w, fw)
             if res is None:
                 side = "right" if hl else "left"
                 return f"the {side} finger moved out of the object's reach (the grasp opened)"
-            th_h, d_f, _ = res
+            th_h, d_f, i = res
         th_l, th_r = (th_h, th_f) if hl else (th_f, th_h)
-        why = self._check(
-            th_l,
-            th_r,
-            (("left", self._d_hold), ("right", d_f))
-            if hl
-            else (("left", d_f), ("right", self._d_hold)),
-        )
+        old = self._th_l, self._th_r
+        self._th_l, self._th_r = th_l, th_r
+        why = self._check(th_l, th_r, self._model_distances())
         if why is not None:
+            self._th_l, self._th_r = old
             return why
-        self._th_l, self._th_r, self._d_slide = th_l, th_r, d_f
+        self._d_touch, self._touch = d_f, self._ids[i]
         self._pose_cache = None
         return None
 
-    def _check(self, th_l: float, th_r: float, contacts) -> str | None:
+    def _check(self, th_l: float, th_r: float, distances) -> str | None:
         for side, th, (lo, hi) in (("left", th_l, self._lim_l), ("right", th_r, self._lim_r)):
             if not lo - _EPS <= th <= hi + _EPS:
                 return (
@@ -261,24 +329,42 @@ class VFPlant:
                     f"outside [{math.degrees(lo):g}, {math.degrees(hi):g}] deg"
                 )
         lo, hi = self._range
-        for side, d in contacts:
-            if not lo - _EPS <= d <= hi + _EPS:
+        lo, hi = lo - _PAD_MARGIN, hi + _PAD_MARGIN
+        for side, d in zip(("left", "right"), distances, strict=True):
+            if not lo <= d <= hi:
                 return (
-                    f"the object would leave the {side} pad: contact at {d * 1e3:.1f} mm "
-                    f"outside [{lo * 1e3:g}, {hi * 1e3:g}] mm"
+                    f"the object would leave the {side} pad: contact at {d * 1e3:.1f} mm, "
+                    f"the pad spans [{lo * 1e3:g}, {hi * 1e3:g}] mm"
                 )
         return None
 
-    def _switch_hold(self, hold_left: bool) -> str | None:
-        """Settle the object flat on the other finger about its contact corner there."""
-        self._place_flat(hold_left, self._face, self._d_slide)
-        return None
+    def _switch_hold(self, hold_left: bool) -> None:
+        """Settle the object flat on the other finger about the corner touching it: the
+        face through ``V`` going up the right finger, or the face ``P0 P1`` on the left."""
+        k, n, f = self._face, self._n, self._f
+        v, p0 = self._v_index[k], (k + 1) % n
+        i, d = self._touch, self._d_touch
+        if hold_left:  # the left pad touches P0 (the model) or P1 = v[k]
+            if i == p0:
+                new = d
+            elif i == k:
+                new = d - f["length"][k]
+            else:
+                new = self._model_distances()[0]
+        else:  # the right pad touches V (the model) or the corner above it
+            if i == v:
+                new = d
+            elif i == (v + 1) % n:
+                new = d - f["above_v"][k]
+            else:
+                new = self._model_distances()[1]
+        self._place_flat(hold_left, k, new)
 
     # ---- the seam ------------------------------------------------------------------
     def step(self, dt: float, actuators: ActuatorState) -> ImposedMotion:
         """Advance ``dt`` s with the fingers as ``actuators`` says; returns the finger
-        motion the contacts impose. Raises :class:`GraspLostError` when the object
-        would be lost (and on every later call)."""
+        motion the contacts impose. Raises :class:`GraspLostError` when the object would
+        be lost (and on every later call)."""
         if self.lost is not None:
             raise GraspLostError(
                 f"the VF plant lost the object earlier and cannot go on: {self.lost}"
@@ -294,31 +380,36 @@ class VFPlant:
         friction = act.friction
         if friction is None:
             raise ConfigurationError("the VF plant needs the friction surfaces (a friction board)")
-        ql, qr = read_l - self._off_l, read_r - self._off_r
+        torque, modes = act.torque, act.modes
+        on_l, on_r = torque.get(ln, False), torque.get(rn, False)
+        push_l = on_l and _is_pusher(modes.get(ln))
+        push_r = on_r and _is_pusher(modes.get(rn))
+        drive_l, drive_r = on_l and not push_l, on_r and not push_r
         old_l, old_r = self._th_l, self._th_r
-        # who drives: a powered servo in a position (or velocity) mode
-        drive_l = act.torque.get(ln, False) and not _is_pusher(act.modes.get(ln))
-        drive_r = act.torque.get(rn, False) and not _is_pusher(act.modes.get(rn))
-        if drive_l and drive_r:
-            if abs(ql - old_l) > abs(qr - old_r):
-                drive_r = False
-            elif abs(qr - old_r) > abs(ql - old_l):
-                drive_l = False
-            elif self._hold_left or friction.left is friction.right:
+        raw_l, raw_r = read_l - self._off_l, read_r - self._off_r
+        if drive_l and drive_r:  # both position-controlled: the one that moved drives
+            ml, mr = abs(raw_l - old_l - self._dev_l), abs(raw_r - old_r - self._dev_r)
+            if ml > mr or (ml == mr and self._hold_left):
                 drive_r = False
             else:
                 drive_l = False
+        # the other finger's push deflects the driving finger outward (the left to larger,
+        # the right to smaller angles), unseen by its servo: dev = reading - true angle
+        self._dev_l = -self._track if drive_l and push_r else 0.0
+        self._dev_r = self._track if drive_r and push_l else 0.0
+        ql, qr = raw_l - self._dev_l, raw_r - self._dev_r
         blocked = False
-        why = None
         if friction.left is Friction.HIGH and friction.right is Friction.HIGH:
             why, blocked = self._step_turn(drive_l, drive_r, ql, qr)
         else:
+            why = None
             if self._turn is not None:
-                self._end_turn_early()
+                why = self._end_turn_early()
             hold = friction.holding_finger
-            if hold is not None and (hold is Finger.LEFT) != self._hold_left:
+            if why is None and hold is not None and (hold is Finger.LEFT) != self._hold_left:
                 self._switch_hold(hold is Finger.LEFT)
-            why = self._step_slide(drive_l, drive_r, ql, qr)
+            if why is None:
+                why = self._step_slide(dt, drive_l, drive_r, ql, qr)
         if why is not None:
             self.lost = why
             raise GraspLostError(f"grasp lost at t={act.time:.3f} s: {why}")
@@ -326,25 +417,94 @@ class VFPlant:
         self._impose_all = False
         return self._imposed(dt, old_l, old_r, drive_l and free, drive_r and free)
 
-    def _step_slide(self, drive_l: bool, drive_r: bool, ql: float, qr: float) -> str | None:
-        hl = self._hold_left
-        if drive_l:
-            return self._solve_slide(hold_driver=hl, angle=ql)
-        if drive_r:
-            return self._solve_slide(hold_driver=not hl, angle=qr)
-        return self._solve_slide(hold_driver=True)
-
     def _imposed(self, dt, old_l, old_r, free_l, free_r) -> ImposedMotion:
-        ln, rn = self.names
         pos, vel = {}, {}
-        for name, th, old, off, free in (
-            (ln, self._th_l, old_l, self._off_l, free_l),
-            (rn, self._th_r, old_r, self._off_r, free_r),
-        ):
-            if not free:
-                pos[name] = th + off
-                vel[name] = (th - old) / dt if dt > 0.0 else 0.0
+        if not free_l:
+            pos[self.names[0]] = self._th_l + self._off_l + self._dev_l
+            vel[self.names[0]] = (self._th_l - old_l) / dt if dt > 0.0 else 0.0
+        if not free_r:
+            pos[self.names[1]] = self._th_r + self._off_r + self._dev_r
+            vel[self.names[1]] = (self._th_r - old_r) / dt if dt > 0.0 else 0.0
         return ImposedMotion(pos, vel)
+
+    def _step_slide(self, dt, drive_l, drive_r, ql, qr) -> str | None:
+        hl = self._hold_left
+        before = self._model_distances()[1 if hl else 0]
+        if drive_l:
+            why = self._solve_slide(hold_driver=hl, angle=ql)
+        elif drive_r:
+            why = self._solve_slide(hold_driver=not hl, angle=qr)
+        else:
+            why = self._solve_slide(hold_driver=True)
+        if why is not None or dt <= 0.0:
+            return why
+        slide = self._model_distances()[1 if hl else 0] - before
+        changed = False
+        if slide != 0.0 and (self._slip > 0.0 or self._slip_noise > 0.0):
+            creep = -self._slip * slide
+            if self._slip_noise > 0.0:
+                creep += self._slip_noise * math.sqrt(abs(slide) / _SLIP_SCALE) * self._rng.gauss()
+            self._d_flat += creep
+            changed = True
+        if self._tip > 0.0 and slide != 0.0:
+            changed |= self._tip_step(dt, slide)
+        if changed:
+            self._refresh()
+        return None
+
+    def _tip_step(self, dt: float, slide: float) -> bool:
+        """Tip onto a corner of the holding face when the sliding pad's force, tilted by
+        the friction angle against the slide, points outside that face; settle back flat
+        when it points inside. Decided on the face lying flat when a slide starts or
+        reverses, then kept for the slide. Returns whether the tilt changed."""
+        sgn = 1 if slide > 0.0 else -1
+        if sgn != self._tip_sgn:
+            self._tip_sgn = sgn
+            self._tip_goal = self._tip_target(sgn)
+        target, pivot = self._tip_goal
+        if self._tilt != 0.0 and pivot != self._pivot:
+            target, pivot = 0.0, self._pivot  # back flat before tipping the other way
+        step = _TIP_RATE * dt
+        if abs(target - self._tilt) <= step:
+            new = target
+        else:
+            new = self._tilt + math.copysign(step, target - self._tilt)
+        if new == self._tilt:
+            return False
+        self._tilt, self._pivot = new, (pivot if new != 0.0 else -1)
+        return True
+
+    def _tip_target(self, sgn: int) -> tuple[float, int]:
+        """``(tilt, pivot corner)`` the sliding pad's force leads to, for a slide whose
+        contact moves up (``sgn`` = 1) or down (-1) the sliding finger."""
+        hl, k, fw, mu = self._hold_left, self._face, self._fw, self._mu
+        lx, ly, lth = self._flat_pose(hl, k, self._d_flat)
+        vx, vy = self._verts[self._touch]
+        c, sn = math.cos(lth), math.sin(lth)
+        cx, cy = lx + c * vx - sn * vy, ly + sn * vx + c * vy  # the contact, flat
+        if hl:  # the right pad pushes along m_R, friction along -sgn u_R (left frame)
+            rel = self._th_r - self._th_l
+            fx = -math.sin(rel) - sgn * mu * math.cos(rel)
+            fy = math.cos(rel) - sgn * mu * math.sin(rel)
+            surface, lower, upper = -fw, (k + 1) % self._n, k
+            span = self._f["length"][k]
+            lift_lower = -1.0  # P1 lifts off when the object turns clockwise about P0
+        else:  # the left pad pushes along n_L, friction along -sgn u_L (right frame)
+            rel = self._th_l - self._th_r
+            fx = math.sin(rel) - sgn * mu * math.cos(rel)
+            fy = -math.cos(rel) - sgn * mu * math.sin(rel)
+            surface, lower = fw, self._v_index[k]
+            upper = (lower + 1) % self._n
+            span = self._f["above_v"][k]
+            lift_lower = 1.0
+        if abs(fy) < 1e-12:
+            return 0.0, -1
+        hit = cx + (surface - cy) / fy * fx  # where the force's line meets the holding pad
+        if hit < self._d_flat:
+            return lift_lower * self._tip, lower
+        if hit > self._d_flat + span:
+            return -lift_lower * self._tip, upper
+        return 0.0, -1
 
     # ---- turns ---------------------------------------------------------------------
     def _step_turn(self, drive_l, drive_r, ql, qr) -> tuple[str | None, bool]:
@@ -355,6 +515,9 @@ class VFPlant:
         if self._turn is None:
             if not self._hold_left:
                 self._switch_hold(True)
+            elif self._tilt != 0.0:
+                self._tilt, self._pivot = 0.0, -1  # both pads grip: it lies flat again
+                self._refresh()
             for cw in (True, False):
                 turn = self._start_turn(cw, drive_l)
                 if turn is None:
@@ -364,11 +527,11 @@ class VFPlant:
                     return _APART, False
                 if out is not None:  # "inside": this way the linkage jams
                     continue
-                moved = turn.progress - turn.p0
-                if abs(moved) <= 1e-12:  # the driver has not moved: the object lies still
+                if abs(turn.moved) <= 1e-12:  # the driver has not moved: nothing turns
                     return None, True
-                if (moved > 0.0) if cw else (moved < 0.0):
-                    return self._accept_turn(turn), False
+                if (turn.moved > 0.0) if cw else (turn.moved < 0.0):
+                    self._turn_start = self.state
+                    return self._accept_turn(turn, drive_l, angle), False
             return None, True  # jammed both ways: the driver is blocked
         turn = self._turn
         out = turn.solve(drive_l, angle)
@@ -376,138 +539,135 @@ class VFPlant:
             return _APART, False
         if out is not None:
             return None, True  # "inside": jammed
-        moved = turn.progress - turn.p0
-        if (moved < 0.0) if turn.cw else (moved > 0.0):
-            # back flat on the face it started from; maybe it turns the other way
+        if (turn.moved < 0.0) if turn.cw else (turn.moved > 0.0):
+            # back on the face it started from; maybe it turns the other way
             self._turn = None
-            self._place_flat(True, self._face, self._d_hold)
+            self._place_flat(True, self._face, self._d_flat)
             why = self._solve_slide(hold_driver=True, angle=turn.th_start)
             if why is not None:
                 return why, False
             return self._step_turn(drive_l, drive_r, ql, qr)
-        return self._accept_turn(turn), False
+        return self._accept_turn(turn, drive_l, angle), False
 
-    def _start_turn(self, cw: bool, left_drives: bool) -> _Turn | None:
-        """The four-bar of a turn from the object flat on the left finger (the kinematics'
-        linkage, :func:`~ihmkit.kinematics.sweep_angles`): clockwise it pivots on the
-        face's upper corner ``P1`` and the right contact ``V``; counter-clockwise on its
-        lower corner ``P0`` and the corner above ``V`` (the exact inverse of the
-        clockwise turn that ends here). Placed at the fingers' present angles."""
-        k, n, f = self._face, self._n, self._f
+    def _start_turn(self, cw: bool, left_drives: bool) -> Linkage | None:
+        """The linkage of a turn from the object flat on the left finger, placed at the
+        fingers' present angles (None when it does not close there)."""
+        k, n, f, fw = self._face, self._n, self._f, self._fw
         j = self._v_index[k]
         if cw:
-            pin_a, pin_b, b_x = k, j, self._d_slide
+            pin_a, pin_b = k, j  # P1 and V
+            b_x = self._along(j, False)
             end = f["exterior_at_p1"][k]
         else:
-            pin_a, pin_b, b_x = (k + 1) % n, (j + 1) % n, self._d_slide + f["above_v"][k]
+            pin_a, pin_b = (k + 1) % n, (j + 1) % n  # P0 and the corner above V
+            b_x = self._along(j, False) + f["above_v"][k]  # the inverse of the cw turn
             end = -f["exterior_at_p1"][(k + 1) % n]
-        turn = _Turn(self, cw, pin_a, self._local(pin_a), pin_b, (b_x, self._fw), end)
+        if self._corner:  # the physical contact: the corner that touches stays pinned
+            pin_b, b_x = self._touch, self._d_touch
+        turn = Linkage(
+            cw,
+            self._verts[pin_a],
+            self._verts[pin_b],
+            self._local(pin_a),
+            (b_x, fw),
+            self._lth,
+            end,
+            self._w,
+            self._th_l,
+            self._th_r,
+        )
         if turn.solve(left_drives, self._th_l if left_drives else self._th_r) is not None:
             return None
         turn.p0 = turn.progress
-        turn.th_start = self._th_l
         return turn
 
-    def _accept_turn(self, turn: _Turn) -> str | None:
-        why = self._check(turn.th_l, turn.th_r, ())
+    def _repin(self, turn: Linkage, left_drives: bool, angle: float) -> Linkage:
+        """The physical contact in a turn: when another corner reaches the right pad, it
+        becomes the pinned one (the first pin lifts off)."""
+        w, fw = self._w, self._fw
+        c, s = math.cos(turn.theta), math.sin(turn.theta)
+        cr, sr = math.cos(turn.th_r), math.sin(turn.th_r)
+        deepest, worst = -1, -1e-9
+        for i, (vx, vy) in enumerate(self._verts):
+            px, py = turn.x + c * vx - s * vy - w, turn.y + s * vx + c * vy
+            gap = -px * sr + py * cr - fw
+            if gap < worst:
+                deepest, worst, along = i, gap, px * cr + py * sr
+        if deepest < 0:
+            return turn
+        new = Linkage(
+            turn.cw,
+            turn.body_a,
+            self._verts[deepest],
+            turn.a_local,
+            (along, fw),
+            turn.rel0,
+            turn.end,
+            w,
+            turn.th_l,
+            turn.th_r,
+        )
+        if new.solve(left_drives, angle) is not None:
+            return turn
+        new.p0, new.th_start = turn.p0, turn.th_start
+        return new
+
+    def _accept_turn(self, turn: Linkage, left_drives: bool, angle: float) -> str | None:
+        if self._corner:
+            turn = self._repin(turn, left_drives, angle)
+        why = self._check(turn.th_l, turn.th_r, (self._turn_start.d_left, self._turn_start.d_right))
         if why is not None:
             return why
         self._th_l, self._th_r = turn.th_l, turn.th_r
         self._pose_cache = None
-        if (turn.progress >= turn.end - _FLAT) if turn.cw else (turn.progress <= turn.end + _FLAT):
-            return self._finish_turn(turn)
         self._turn = turn
+        if turn.done(_FLAT):
+            return self._finish_turn(left_drives, angle)
         return None
 
-    def _finish_turn(self, turn: _Turn) -> str | None:
-        """The next face lies flat on the left finger: the kinematics' end state
-        (:func:`~ihmkit.kinematics.rotate`), both fingers at its closure."""
-        f, k, n = self._f, self._face, self._n
+    def _finish_turn(self, left_drives: bool | None, angle: float | None) -> str | None:
+        """The next face lies flat on the left finger. The lab's contact model snaps to
+        the kinematics' end state (:func:`~ihmkit.kinematics.rotate`), both fingers at
+        its closure; the physical one lays the face flat on the left pad at its pinned
+        corner, the driving finger where it is."""
+        turn, f, k, n = self._turn, self._f, self._face, self._n
+        start = self._turn_start
+        self._turn = None
         if turn.cw:
-            new = (self._d_hold + f["length"][k], self._d_slide - f["below_v"][k], (k - 1) % n)
+            dl, dr, face = (
+                start.d_left + f["length"][k],
+                start.d_right - f["below_v"][k],
+                (k - 1) % n,
+            )
         else:
             k1 = (k + 1) % n
-            new = (self._d_hold - f["length"][k1], self._d_slide + f["above_v"][k], k1)
-        self._turn = None
-        dl, dr, face = new
-        if dl <= 0.0 or dr <= 0.0:
-            return "a turn moved a contact behind a finger joint"
-        try:
-            th_l, th_r = self.grasp.finger_angles(FingerSpaceState(dl, dr, face), Finger.LEFT)
-        except InfeasibleStateError as err:
-            return f"the object cannot lie flat on its next face: {err}"
-        why = self._check(th_l, th_r, (("left", dl), ("right", dr)))
-        if why is not None:
-            return why
-        self._place_flat(True, face, dl)
-        self._th_l, self._th_r, self._d_slide = th_l, th_r, dr
-        self._impose_all = True  # the model's snap moves both fingers
-        return None
+            dl, dr, face = start.d_left - f["length"][k1], start.d_right + f["above_v"][k], k1
+        if not self._corner:
+            if dl <= 0.0 or dr <= 0.0:
+                return "a turn moved a contact behind a finger joint"
+            try:
+                th_l, th_r = self.grasp.finger_angles(FingerSpaceState(dl, dr, face), Finger.LEFT)
+            except InfeasibleStateError as err:
+                return f"the object cannot lie flat on its next face: {err}"
+            why = self._check(th_l, th_r, (dl, dr))
+            if why is not None:
+                return why
+            self._place_flat(True, face, dl)
+            self._th_l, self._th_r = th_l, th_r
+            self._d_touch, self._touch = dr, self._v_index[face]
+            self._impose_all = True  # the model's snap moves both fingers
+            return None
+        a_x = turn.a_local[0]  # the pinned corner's place on the left pad
+        self._place_flat(True, face, a_x if turn.cw else a_x - f["length"][face])
+        if left_drives is None:
+            return self._solve_slide(hold_driver=True)
+        return self._solve_slide(hold_driver=left_drives, angle=angle)
 
-    def _end_turn_early(self) -> None:
+    def _end_turn_early(self) -> str | None:
         """A slide mode during a turn: the object settles flat on the nearer face."""
         turn = self._turn
-        self._turn = None
         if abs(turn.progress) < 0.5 * abs(turn.end):
-            self._place_flat(True, self._face, self._d_hold)
-        else:
-            self._finish_turn(turn)
-        self._pose_cache = None
-
-
-class _Turn:
-    """A four-bar linkage: pin ``a`` on the left pad, pin ``b`` on the right pad."""
-
-    __slots__ = (
-        "plant", "cw", "a_local", "la", "a_off", "b_local", "lb", "b_off", "c", "body",
-        "lth0", "end", "progress", "th_l", "th_r", "x", "y", "theta", "ax", "ay", "bx", "by",
-        "d_left", "d_right", "p0", "th_start",
-    )  # fmt: skip
-
-    def __init__(self, plant: VFPlant, cw, pin_a, a_local, pin_b, b_local, end) -> None:
-        self.plant, self.cw, self.end = plant, cw, end
-        self.a_local, self.b_local = a_local, b_local
-        self.la, self.a_off = math.hypot(*a_local), math.atan2(a_local[1], a_local[0])
-        self.lb, self.b_off = math.hypot(*b_local), math.atan2(b_local[1], b_local[0])
-        (vax, vay), (vbx, vby) = plant._verts[pin_a], plant._verts[pin_b]
-        self.c = math.hypot(vbx - vax, vby - vay)
-        self.body = (vax, vay, math.atan2(vby - vay, vbx - vax))
-        self.lth0 = plant._lth
-        self.progress = self.p0 = 0.0
-        self.th_start = plant._th_l
-        w = plant._w
-        cl, sl = math.cos(plant._th_l), math.sin(plant._th_l)
-        cr, sr = math.cos(plant._th_r), math.sin(plant._th_r)
-        self.ax, self.ay = cl * a_local[0] - sl * a_local[1], sl * a_local[0] + cl * a_local[1]
-        self.bx, self.by = w + cr * b_local[0] - sr * b_local[1], sr * b_local[0] + cr * b_local[1]
-        self.th_l, self.th_r = plant._th_l, plant._th_r
-        self.d_left, self.d_right = plant._d_hold, plant._d_slide
-
-    def solve(self, left_drives: bool, angle: float):
-        """Place the linkage with the driving finger at ``angle``; None when placed,
-        ``"apart"`` / ``"inside"`` when it cannot close."""
-        w = self.plant._w
-        if left_drives:
-            ax = self.la * math.cos(angle + self.a_off)
-            ay = self.la * math.sin(angle + self.a_off)
-            b = circle_meet(ax, ay, self.c, w, 0.0, self.lb, self.bx, self.by)
-            if isinstance(b, str):
-                return b
-            bx, by = b
-            th_l, th_r = angle, math.atan2(by, bx - w) - self.b_off
-        else:
-            bx = w + self.lb * math.cos(angle + self.b_off)
-            by = self.lb * math.sin(angle + self.b_off)
-            a = circle_meet(0.0, 0.0, self.la, bx, by, self.c, self.ax, self.ay)
-            if isinstance(a, str):
-                return a
-            ax, ay = a
-            th_l, th_r = math.atan2(ay, ax) - self.a_off, angle
-        vax, vay, body_ab = self.body
-        theta = math.atan2(by - ay, bx - ax) - body_ab
-        c, s = math.cos(theta), math.sin(theta)
-        self.x, self.y, self.theta = ax - (c * vax - s * vay), ay - (s * vax + c * vay), theta
-        self.ax, self.ay, self.bx, self.by = ax, ay, bx, by
-        self.th_l, self.th_r = th_l, th_r
-        self.progress = _wrap(theta - th_l - self.lth0)
-        return None
+            self._turn = None
+            self._place_flat(True, self._face, self._d_flat)
+            return None
+        return self._finish_turn(None, None)

@@ -4,6 +4,7 @@ imperfections one by one, lost grasps, and the seam."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -66,7 +67,7 @@ def test_plant_implements_the_seam():
     plant = VFPlant(SQUARE, START, imperfections=NONE)
     assert isinstance(plant, Plant)
     assert plant.lost is None
-    assert plant.state == START
+    _same_state(plant.state, START)
 
 
 @pytest.mark.parametrize("flat_on", [Finger.LEFT, Finger.RIGHT], ids=["left", "right"])
@@ -213,7 +214,7 @@ def test_lost_grasp_raises_with_a_reason_and_the_plant_stops():
     assert "right pad" in plant.lost
     state, angles = plant.state, plant.finger_angles
     lo, hi = SQUARE.hand.contact_range
-    assert lo <= state.d_right <= hi  # the last possible state, never an impossible one
+    assert lo - 0.002 <= state.d_right <= hi + 0.002  # the last possible state (pads end 2 mm out)
     with pytest.raises(GraspLostError, match="cannot go on"):
         hand.step(0.01)
     assert plant.finger_angles == angles
@@ -317,25 +318,18 @@ def test_camera_latency_ages_every_frame_by_at_least_the_latency():
 
 
 def test_calibration_offsets_make_the_model_misplace_the_object():
-    imp = VFImperfections(
-        camera_noise=(0.0, 0.0, 0.0), camera_latency=0.0, calibration_offsets=(0.0, 0.0)
-    )
-    base = vf_sim_hand(SQUARE, START, imperfections=imp, seed=0)
-    imp = VFImperfections(
-        camera_noise=(0.0, 0.0, 0.0),
-        camera_latency=0.0,
-        calibration_offsets=(math.radians(0.1), 0.0),
-    )
+    base = vf_sim_hand(SQUARE, START, imperfections=NONE, seed=0)
+    imp = replace(NONE, calibration_offsets=(math.radians(0.1), 0.0))
     hand = vf_sim_hand(SQUARE, START, imperfections=imp, seed=0)
     assert hand.true_pose == base.true_pose  # the same object ...
     read = hand.bus.read_positions()
     assert read["left"] - hand.plant.finger_angles[0] == pytest.approx(math.radians(0.1))
     # ... which the model, told the readings, puts millimetres away (REFERENCE.md sec. 1:
     # 1.6-4.7 mm of position per 0.1 deg of finger angle)
-    tl, tr = read["left"], read["right"]
-    model = _model_pose_from_angles(SQUARE, tl, tr, START.face)
-    err = model.distance_to(hand.true_pose)
-    assert 1e-3 < err < 8e-3
+    model = _model_pose_from_angles(SQUARE, read["left"], read["right"], START.face)
+    assert 1e-3 < model.distance_to(hand.true_pose) < 8e-3
+    exact = _model_pose_from_angles(SQUARE, *base.plant.finger_angles, START.face)
+    assert exact.distance_to(base.true_pose) < 1e-9
 
 
 def _model_pose_from_angles(grasp, th_l, th_r, face):
@@ -356,7 +350,7 @@ def _model_pose_from_angles(grasp, th_l, th_r, face):
 
 
 def test_servo_speed_limit_bounds_the_fingers():
-    imp = VFImperfections(servo_max_speed=0.5)
+    imp = replace(NONE, servo_max_speed=0.5)
     hand = _slide_hand(imp=imp)
     tl0 = hand.plant.finger_angles[0]
     hand.bus.write_goal_positions({"left": tl0 - 0.3})
@@ -364,3 +358,214 @@ def test_servo_speed_limit_bounds_the_fingers():
     moved = tl0 - hand.plant.finger_angles[0]
     assert moved == pytest.approx(0.5 * 0.2, rel=0.02)
     assert abs(hand.bus.read_velocities()["left"]) <= 0.5 + 1e-9
+
+
+# ---- the plant's imperfections -----------------------------------------------------------
+def _slide_left_by(imp, seed, dtheta=-0.06, start=START):
+    hand = _slide_hand(start=start, imp=imp, seed=seed)
+    plant = hand.plant
+    before = plant.state
+    _drive(hand, "left", plant.finger_angles[0] + dtheta)
+    return before, plant.state, plant
+
+
+def test_slip_creeps_the_sticking_contact_against_the_slide():
+    imp = replace(NONE, slip_fraction=0.05)
+    before, after, _ = _slide_left_by(imp, seed=0)
+    slide = after.d_right - before.d_right
+    assert abs(slide) > 2e-3
+    # the creep is 5 % of the slide, against it (to first order: the creep itself
+    # changes the slide a little)
+    assert after.d_left - before.d_left == pytest.approx(-0.05 * slide, rel=0.1)
+    _, clean, _ = _slide_left_by(NONE, seed=0)
+    assert clean.d_left == before.d_left
+
+
+def test_slip_noise_has_the_documented_spread_and_is_seeded():
+    imp = replace(NONE, slip_noise=0.0004)
+    creeps, slides = [], []
+    for seed in range(40):
+        before, after, _ = _slide_left_by(imp, seed=seed)
+        creeps.append(after.d_left - before.d_left)
+        slides.append(abs(after.d_right - before.d_right))
+    want = 0.0004 * math.sqrt(np.mean(slides) / 0.01)  # std over the slide, random walk
+    assert np.std(creeps) == pytest.approx(want, rel=0.35)
+    assert abs(np.mean(creeps)) < 3 * want / math.sqrt(40)
+    again = [_slide_left_by(imp, seed=s)[1].d_left for s in (3, 3)]
+    assert again[0] == again[1] != _slide_left_by(imp, seed=4)[1].d_left
+
+
+def test_tracking_error_deflects_the_driver_outward_unseen_by_its_servo():
+    imp = replace(NONE, tracking_error=math.radians(0.1))
+    hand = _slide_hand(imp=imp)  # the right finger pushes in current mode
+    plant = hand.plant
+    _drive(hand, "left", plant.finger_angles[0] - 0.02)
+    read = hand.bus.read_positions()
+    assert plant.finger_angles[0] - read["left"] == pytest.approx(math.radians(0.1))
+    model = _model_pose_from_angles(SQUARE, read["left"], read["right"], 0)
+    assert 1e-3 < model.distance_to(hand.true_pose) < 8e-3  # 1.6-4.7 mm per 0.1 deg
+    # the right finger driving, the left pushing: the right is deflected to smaller angles
+    hand = _slide_hand(imp=imp, driver=Finger.RIGHT)
+    _drive(hand, "right", hand.plant.finger_angles[1] - 0.02)
+    read = hand.bus.read_positions()
+    assert read["right"] - hand.plant.finger_angles[1] == pytest.approx(math.radians(0.1))
+    # no push, no deflection
+    hand = vf_sim_hand(SQUARE, START, imperfections=imp)
+    hand.bus.set_torque(True)
+    _drive(hand, "left", hand.plant.finger_angles[0] - 0.02)
+    assert hand.plant.finger_angles[0] == pytest.approx(hand.bus.read_positions()["left"])
+
+
+def _clearances(plant):
+    """Smallest distance of the true object's corners outside each pad, m."""
+    g, pose = plant.grasp, plant.object_pose
+    w, fw = g.hand.palm_width, g.hand.pad_thickness
+    tl, tr = plant.finger_angles
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    v = g.polygon.vertices @ np.array([[c, s], [-s, c]]) + [pose.x, pose.y]
+    left = v @ np.array([math.sin(tl), -math.cos(tl)]) - fw
+    right = (v - [w, 0.0]) @ np.array([-math.sin(tr), math.cos(tr)]) - fw
+    return left.min(), right.min()
+
+
+def _corner_figures(grasp, step=0.002):
+    """Over the workspace (face 0 flat on the left): how far the model, told the true
+    finger angles, puts the object from where the physical contact holds it."""
+    lo, hi = grasp.hand.contact_range
+    imp = replace(NONE, corner_contact=True)
+    rows = []
+    for a in np.arange(lo, hi + 1e-9, step):
+        for b in np.arange(lo, hi + 1e-9, step):
+            start = FingerSpaceState(float(a), float(b), 0)
+            if not grasp.is_feasible(start):
+                continue
+            plant = VFPlant(grasp, start, imperfections=imp)
+            tl, tr = plant.finger_angles
+            if abs(math.sin(tl - tr)) < 0.02:
+                continue  # near-parallel fingers: the model's inverse is singular
+            model = _model_pose_from_angles(grasp, tl, tr, 0)
+            rows.append(
+                (
+                    a,
+                    b,
+                    model.distance_to(plant.object_pose),
+                    min(_clearances(plant)),
+                    -float(grasp.clearance(a, b, 0)),
+                )
+            )
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("side", [0.02, 0.025], ids=["2cm", "2.5cm"])
+def test_corner_contact_moves_the_object_about_a_face_length_from_the_model(side, capsys):
+    grasp = VFGrasp(VFHand(), Polygon.square(side))
+    r = _corner_figures(grasp)
+    disp, clear, penetration = r[:, 2], r[:, 3], r[:, 4]
+    moved = disp > 1e-6
+    near = np.abs(r[:, 1] - r[:, 0]) < 0.03
+    with capsys.disabled():
+        print(
+            f"\n[corner contact, {side * 100:g} cm square] {len(r)} states: the model, told the "
+            f"finger angles, misplaces the object in {moved.mean():.0%} of them "
+            f"({moved[near].mean():.0%} where |d_R - d_L| < 3 cm) by "
+            f"{np.percentile(disp[moved], 5) * 1e3:.1f}-{np.percentile(disp[moved], 95) * 1e3:.1f}"
+            f" mm (5-95 %), max {disp.max() * 1e3:.1f} mm [physics model of the lab's hand: "
+            f"15-27 mm]; the model's far upper corner sits up to {penetration.max() * 1e3:.2f} mm "
+            f"inside the pad [about 3 mm]"
+        )
+    assert np.all(clear > -1e-9)  # the physical contact: no corner inside a pad
+    assert penetration.max() > 1e-3  # ... where the model has one up to millimetres deep
+    assert moved.mean() > 0.5  # most of the workspace
+    # "by up to about a face length" (15-27 mm for the 2 cm square, REFERENCE.md sec. 1)
+    assert 0.7 * side < np.median(disp[moved]) < 1.4 * side
+    assert np.all(disp[penetration > 1e-6] > 1e-3)  # wherever the model penetrates
+
+
+def test_corner_contact_keeps_the_object_out_of_the_pads_while_it_slides(rng):
+    imp = replace(NONE, corner_contact=True)
+    hand = _slide_hand(imp=imp)
+    plant = hand.plant
+    for _ in range(12):
+        _drive(hand, "left", plant.finger_angles[0] + rng.uniform(-0.03, 0.03), 0.3)
+        assert min(_clearances(plant)) > -1e-9
+    assert plant.state.d_left == START.d_left  # still sticking to the left finger
+
+
+def test_corner_contact_turn_ends_flat_on_the_next_face():
+    start = _turnable(SQUARE, "cw")
+    end = rotate(SQUARE, start, "cw")
+    hand = _turn_hand(start, imp=replace(NONE, corner_contact=True))
+    plant = hand.plant
+    tl0, tl_end = plant.finger_angles[0], SQUARE.finger_angles(end)[0]
+    seen = []
+    for frac in np.linspace(0.0, 1.2, 241)[1:]:  # on until the next face lies flat
+        _drive(hand, "left", tl0 + frac * (tl_end - tl0), 0.02)
+        seen.append(plant.turning)
+        if plant.state.face != start.face:
+            break
+        assert min(_clearances(plant)) > -1e-6  # through the turn: no corner in a pad
+    assert sum(p is not None for p in seen) > 20  # a continuous turn ...
+    # ... onto the next face (the driver goes on: the next turn may have begun)
+    assert plant.state.face == end.face
+    assert plant.state.d_left == pytest.approx(end.d_left, abs=1e-9)  # the pinned corner
+
+
+def _tip_rule(plant, slide_sign):
+    """The sliding pad's force line (tilted by the friction angle against the slide) meets
+    the left pad below P0 (-1), above P1 (+1) or on the face (0): vectors in the hand frame."""
+    g = plant.grasp
+    k = plant.state.face
+    mu = plant.imperfections.low_friction
+    tl, tr = plant.finger_angles
+    pose = plant.object_pose
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    rot = np.array([[c, -s], [s, c]])
+    verts = g.polygon.vertices @ rot.T + [pose.x, pose.y]
+    contact = verts[plant.touching[0]]
+    u_r, m_r = np.array([math.cos(tr), math.sin(tr)]), np.array([-math.sin(tr), math.cos(tr)])
+    force = m_r - slide_sign * mu * u_r
+    u_l, n_l = np.array([math.cos(tl), math.sin(tl)]), np.array([math.sin(tl), -math.cos(tl)])
+    fw = g.hand.pad_thickness
+    t = (fw - contact @ n_l) / (force @ n_l)
+    hit = (contact + t * force) @ u_l
+    p0, p1 = verts[(k + 1) % g.n_faces] @ u_l, verts[k] @ u_l
+    return -1 if hit < p0 else (1 if hit > p1 else 0)
+
+
+@pytest.mark.parametrize("corner", [False, True], ids=["model-contact", "corner-contact"])
+@pytest.mark.parametrize(
+    "start", [FingerSpaceState(0.09, 0.09, 0), FingerSpaceState(0.08, 0.11, 0)], ids=str
+)
+@pytest.mark.parametrize("dtheta", [-0.03, 0.03], ids=["cw", "ccw"])
+def test_tipping_follows_the_force_rule(corner, start, dtheta):
+    tip = math.radians(3.5)
+    imp = replace(NONE, tip_angle=tip, corner_contact=corner)
+    hand = _slide_hand(start=start, imp=imp)
+    plant = hand.plant
+    # the rule, on the flat object, for the slide the driver is about to make
+    probe = _slide_hand(start=start, imp=replace(imp, tip_angle=0.0))
+    _drive(probe, "left", probe.plant.finger_angles[0] + 0.1 * dtheta, 0.05)
+    sign = 1 if probe.plant.state.d_right > start.d_right else -1
+    rule = _tip_rule(probe.plant, sign)
+    _drive(hand, "left", plant.finger_angles[0] + dtheta, 0.5)
+    want = {-1: -tip, 0: 0.0, 1: tip}[rule]
+    assert plant.tilt == pytest.approx(want)
+    if rule != 0:  # tipped: the object lies a few degrees off the flat pose
+        base = _slide_hand(start=start, imp=replace(imp, tip_angle=0.0))
+        _drive(base, "left", base.plant.finger_angles[0] + dtheta, 0.5)
+        dth = plant.object_pose.theta - base.plant.object_pose.theta
+        assert abs(dth) == pytest.approx(tip, abs=1e-6)
+        if corner:  # tipped onto a corner, still outside both pads
+            assert min(_clearances(plant)) > -1e-9
+
+
+def test_tipping_happens_somewhere_and_settles_back():
+    imp = replace(NONE, tip_angle=math.radians(3.5))
+    hand = _slide_hand(imp=imp)  # lab contact, converging fingers: V pushes below P0
+    plant = hand.plant
+    _drive(hand, "left", plant.finger_angles[0] - 0.03, 0.5)
+    assert plant.tilt == pytest.approx(-math.radians(3.5))
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.HIGH)  # both pads grip
+    hand.bus.write_goal_positions({"left": plant.finger_angles[0] - 0.01})
+    hand.step(0.3)
+    assert plant.tilt == 0.0

@@ -1,0 +1,109 @@
+"""The {high, high} rotation of a VF grasp as a four-bar linkage, in plain floats.
+
+Palm, left finger, object and right finger: the object is pinned at a corner ``A`` on
+the left pad (at a fixed point of the left finger's frame) and a corner ``B`` on the
+right pad (fixed in the right finger's frame), so its corners stay ``|AB|`` apart. With
+the driving finger's angle known, the other pin lies where two circles meet (the
+kinematics' :func:`~ihmkit.kinematics.sweep_angles` samples the same linkage).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ihmkit.sim.plants._vf_contact import circle_meet
+
+__all__ = ["Linkage"]
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _wrap(a: float) -> float:
+    return math.pi - (math.pi - a) % _TWO_PI
+
+
+class Linkage:
+    """One turn in progress.
+
+    Parameters
+    ----------
+    cw : bool
+        Clockwise in the lab's naming (the object turns by ``+end`` relative to the left
+        finger) or counter-clockwise (``end`` < 0).
+    body_a, body_b : tuple of float
+        The pinned corners in the object's body frame, m.
+    a_local : tuple of float
+        Pin ``A`` in the left finger's frame, m.
+    b_local : tuple of float
+        Pin ``B`` in the right finger's frame, m.
+    rel0 : float
+        The object's angle relative to the left finger when the face lay flat, rad.
+    end : float
+        The relative turn at which the next face lies flat on the left finger, rad.
+    palm_width : float
+        ``w_p``, m.
+    th_l, th_r : float
+        The fingers' present angles, rad (the linkage starts continuous with them).
+    """
+
+    __slots__ = (
+        "cw", "body_a", "c", "body_ab", "la", "a_off", "lb", "b_off", "a_local", "b_local",
+        "rel0", "end", "w", "progress", "p0", "th_l", "th_r", "x", "y", "theta",
+        "ax", "ay", "bx", "by", "th_start",
+    )  # fmt: skip
+
+    def __init__(self, cw, body_a, body_b, a_local, b_local, rel0, end, palm_width, th_l, th_r):
+        self.cw, self.end, self.rel0, self.w = cw, end, rel0, palm_width
+        self.body_a = body_a
+        self.a_local, self.b_local = a_local, b_local
+        self.c = math.hypot(body_b[0] - body_a[0], body_b[1] - body_a[1])
+        self.body_ab = math.atan2(body_b[1] - body_a[1], body_b[0] - body_a[0])
+        self.la, self.a_off = math.hypot(*a_local), math.atan2(a_local[1], a_local[0])
+        self.lb, self.b_off = math.hypot(*b_local), math.atan2(b_local[1], b_local[0])
+        self.ax = self.la * math.cos(th_l + self.a_off)
+        self.ay = self.la * math.sin(th_l + self.a_off)
+        self.bx = palm_width + self.lb * math.cos(th_r + self.b_off)
+        self.by = self.lb * math.sin(th_r + self.b_off)
+        self.th_l, self.th_r, self.th_start = th_l, th_r, th_l
+        self.progress = self.p0 = 0.0
+        self.x = self.y = self.theta = 0.0
+
+    def solve(self, left_drives: bool, angle: float) -> str | None:
+        """Place the linkage with the driving finger at ``angle``, rad, the other pin on
+        the branch nearer where it was. Returns None when placed, ``"apart"`` when the
+        fingers are too far apart for the object, ``"inside"`` when too close (jammed);
+        nothing changes unless placed."""
+        w = self.w
+        if left_drives:
+            ax = self.la * math.cos(angle + self.a_off)
+            ay = self.la * math.sin(angle + self.a_off)
+            b = circle_meet(ax, ay, self.c, w, 0.0, self.lb, self.bx, self.by)
+            if isinstance(b, str):
+                return b
+            bx, by = b
+            th_l, th_r = angle, math.atan2(by, bx - w) - self.b_off
+        else:
+            bx = w + self.lb * math.cos(angle + self.b_off)
+            by = self.lb * math.sin(angle + self.b_off)
+            a = circle_meet(0.0, 0.0, self.la, bx, by, self.c, self.ax, self.ay)
+            if isinstance(a, str):
+                return a
+            ax, ay = a
+            th_l, th_r = math.atan2(ay, ax) - self.a_off, angle
+        vax, vay = self.body_a
+        theta = math.atan2(by - ay, bx - ax) - self.body_ab
+        c, s = math.cos(theta), math.sin(theta)
+        self.x, self.y, self.theta = ax - (c * vax - s * vay), ay - (s * vax + c * vay), theta
+        self.ax, self.ay, self.bx, self.by = ax, ay, bx, by
+        self.th_l, self.th_r = th_l, th_r
+        self.progress = _wrap(theta - th_l - self.rel0)
+        return None
+
+    @property
+    def moved(self) -> float:
+        """How far the object has turned since the linkage was placed at the start, rad."""
+        return self.progress - self.p0
+
+    def done(self, tol: float) -> bool:
+        """True when the next face lies flat on the left finger (within ``tol`` rad)."""
+        return self.progress >= self.end - tol if self.cw else self.progress <= self.end + tol
