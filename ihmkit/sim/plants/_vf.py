@@ -513,11 +513,14 @@ class VFPlant:
             return (self._solve_slide(hold_driver=True) if self._turn is None else None), False
         angle = ql if drive_l else qr
         if self._turn is None:
-            if not self._hold_left:
-                self._switch_hold(True)
-            elif self._tilt != 0.0:
-                self._tilt, self._pivot = 0.0, -1  # both pads grip: it lies flat again
-                self._refresh()
+            if not self._hold_left or self._tilt != 0.0:
+                # a turn starts from the object flat on the left finger, in contact
+                if self._hold_left:
+                    self._place_flat(True, self._face, self._d_flat)
+                else:
+                    self._switch_hold(True)
+                why = self._solve_slide(hold_driver=drive_l, angle=angle)
+                return why, False
             for cw in (True, False):
                 turn = self._start_turn(cw, drive_l)
                 if turn is None:

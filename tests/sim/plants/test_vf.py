@@ -569,3 +569,55 @@ def test_tipping_happens_somewhere_and_settles_back():
     hand.bus.write_goal_positions({"left": plant.finger_angles[0] - 0.01})
     hand.step(0.3)
     assert plant.tilt == 0.0
+
+
+def _random_session(seed, n=30):
+    """Random slides, switches and turns under the default imperfections, through the
+    hand's interfaces; returns the true poses (or the loss) and checks every step."""
+    rng = np.random.default_rng(seed)
+    hand = vf_sim_hand(SQUARE, START, seed=seed)
+    bus, board, plant = hand.bus, hand.friction_board, hand.plant
+    bus.set_torque(True)
+    poses = []
+    try:
+        for _ in range(n):
+            mode = [FrictionMode.SLIDE_ON_RIGHT, FrictionMode.SLIDE_ON_LEFT, FrictionMode.ROTATE][
+                rng.integers(3)
+            ]
+            board.set_friction(Finger.LEFT, mode.left)
+            board.set_friction(Finger.RIGHT, mode.right)
+            driver = Finger.LEFT if rng.random() < 0.5 else Finger.RIGHT
+            bus.set_operating_mode(driver.other.value, OperatingMode.CURRENT)
+            bus.write_goal_currents({driver.other.value: 0.48})
+            bus.set_operating_mode(driver.value, OperatingMode.CURRENT_BASED_POSITION)
+            now = bus.read_positions()[driver.value]
+            motor = bus.motor(driver.value)
+            goal = float(
+                np.clip(now + rng.uniform(-0.08, 0.08), motor.min_position, motor.max_position)
+            )
+            bus.write_goal_positions({driver.value: goal})
+            hand.step(0.3)
+            tl, tr = plant.finger_angles
+            lim = SQUARE.hand
+            assert lim.theta_left_limits[0] - 1e-9 <= tl <= lim.theta_left_limits[1] + 1e-9
+            assert lim.theta_right_limits[0] - 1e-9 <= tr <= lim.theta_right_limits[1] + 1e-9
+            assert min(_clearances(plant)) > -1e-6
+            poses.append(plant.object_pose.as_array())
+    except GraspLostError as err:
+        assert plant.lost is not None and plant.lost in str(err)
+        with pytest.raises(GraspLostError):
+            hand.step(0.01)
+        poses.append(str(err))
+    return poses
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_random_sessions_stay_physical_and_are_reproducible(seed):
+    first = _random_session(seed)
+    again = _random_session(seed)
+    assert len(first) == len(again)
+    for a, b in zip(first, again, strict=True):
+        if isinstance(a, str):
+            assert a == b
+        else:
+            np.testing.assert_array_equal(a, b)
