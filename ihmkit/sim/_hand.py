@@ -30,6 +30,11 @@ from ihmkit.state import Finger, FrictionMode, HandState, Pose2D
 
 __all__ = ["SimulatedHand"]
 
+_MODES = {
+    (m.left, m.right): m
+    for m in (FrictionMode.SLIDE_ON_RIGHT, FrictionMode.SLIDE_ON_LEFT, FrictionMode.ROTATE)
+}
+
 
 @dataclass(order=True)
 class _Event:
@@ -174,20 +179,21 @@ class SimulatedHand:
 
     def actuators(self, time: float | None = None) -> ActuatorState:
         """Ground-truth actuator state (what the plant sees), bypassing faults."""
-        states = {n: self.bus.true_state(n) for n in self.bus.motor_names}
+        pos, vel, cur, tor, mod = self.bus.true_actuators()
         friction = None
         if self.friction_board is not None:
             f = self.friction_board.true_friction()
-            friction = FrictionMode(f[Finger.LEFT], f[Finger.RIGHT])
+            key = (f[Finger.LEFT], f[Finger.RIGHT])
+            friction = _MODES.get(key) or FrictionMode(*key)
         return ActuatorState(
             time=self.clock() if time is None else time,
-            positions=MappingProxyType({n: s["position"] for n, s in states.items()}),
-            velocities=MappingProxyType({n: s["velocity"] for n, s in states.items()}),
-            currents=MappingProxyType({n: s["current"] for n, s in states.items()}),
-            torque=MappingProxyType({n: s["torque"] for n, s in states.items()}),
+            positions=MappingProxyType(pos),
+            velocities=MappingProxyType(vel),
+            currents=MappingProxyType(cur),
+            torque=MappingProxyType(tor),
             friction=friction,
             separation=None if self.gripper is None else self.gripper.true_separation,
-            modes=MappingProxyType({n: s["mode"] for n, s in states.items()}),
+            modes=MappingProxyType(mod),
         )
 
     def _step_plant(self, dt: float, t: float) -> None:

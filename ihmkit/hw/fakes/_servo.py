@@ -400,6 +400,21 @@ class FakeServoBus(_Clocked):
         for n in self._select(list(velocities)):
             self._servos[n].velocity = check_scalar(f"velocities[{n!r}]", velocities[n])
 
+    def true_actuators(self) -> tuple[dict, dict, dict, dict, dict]:
+        """Ground truth of every servo in one pass, bypassing faults: ``(positions,
+        velocities, currents, torque, modes)``, each a dict by name (what a simulated
+        hand's plant sees every substep)."""
+        pos, vel, cur, tor, mod = {}, {}, {}, {}, {}
+        for n, sv in self._servos.items():
+            pos[n], vel[n], cur[n], tor[n], mod[n] = (
+                sv.position,
+                sv.velocity,
+                sv.current,
+                sv.torque,
+                sv.mode,
+            )
+        return pos, vel, cur, tor, mod
+
     def true_state(self, name: str) -> dict[str, object]:
         """Ground truth of one servo (for tests and plants): bypasses every fault."""
         s = self._servos[self._select([name])[0]]

@@ -43,6 +43,7 @@ import math
 import random
 
 from ihmkit.errors import ConfigurationError, GraspLostError, InfeasibleStateError
+from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.kinematics import VFGrasp
 from ihmkit.sim._plant import ActuatorState, ImposedMotion
 from ihmkit.sim.plants._vf_contact import follower_angle, holding_angle
@@ -58,6 +59,7 @@ _EPS = 1e-9
 _FLAT = 1e-4  # rad: a turn this close to the next face has laid the object flat on it
 _PAD_MARGIN = 0.002  # m: the pads reach this far beyond the contact range (the planner's)
 _TIP_RATE = 1.0  # rad/s at which the object tips onto a corner and settles back
+_TIP_SPEED = 1e-3  # m/s: slower slides keep the tipping decided before (no chatter)
 _SLIP_SCALE = 0.01  # m: slip_noise is the slip's standard deviation over this slide
 _APART = "the fingers opened wider than the object during a turn: it would fall"
 
@@ -67,7 +69,7 @@ def _wrap(a: float) -> float:
 
 
 def _is_pusher(mode) -> bool:
-    return getattr(mode, "value", mode) == _CURRENT
+    return mode is OperatingMode.CURRENT or getattr(mode, "value", mode) == _CURRENT
 
 
 class VFPlant:
@@ -235,6 +237,7 @@ class VFPlant:
         self._hold_left, self._face, self._d_flat = hold_left, face, d_hold
         self._tilt, self._pivot = 0.0, -1
         self._tip_sgn, self._tip_goal = 0, (0.0, -1)
+        self._dists = None
         if self._corner:
             self._ids = list(range(self._n))
         elif hold_left:
@@ -261,36 +264,34 @@ class VFPlant:
             lx, ly = px + c * (lx - px) - s * (ly - py), py + s * (lx - px) + c * (ly - py)
             lth += self._tilt
         self._lpos, self._lth = (lx, ly), lth
-        self._points = [self._local(i) for i in self._ids]
+        c, s = math.cos(lth), math.sin(lth)
+        self._all_local = [(lx + c * vx - s * vy, ly + s * vx + c * vy) for vx, vy in self._verts]
+        self._points = [self._all_local[i] for i in self._ids]
         self._pose_cache = None
 
     def _local(self, i: int) -> tuple[float, float]:
         """Vertex ``i`` in the holding finger's frame, m."""
-        vx, vy = self._verts[i]
-        c, s = math.cos(self._lth), math.sin(self._lth)
-        lx, ly = self._lpos
-        return lx + c * vx - s * vy, ly + s * vx + c * vy
-
-    def _hand_point(self, i: int) -> tuple[float, float]:
-        """Vertex ``i`` in the hand frame, m."""
-        px, py = self._local(i)
-        th, ox = (self._th_l, 0.0) if self._hold_left else (self._th_r, self._w)
-        c, s = math.cos(th), math.sin(th)
-        return ox + c * px - s * py, s * px + c * py
+        return self._all_local[i]
 
     def _along(self, i: int, left: bool) -> float:
         """Vertex ``i``'s distance along a finger (its projection on the finger's axis)."""
-        x, y = self._hand_point(i)
-        if left:
-            return x * math.cos(self._th_l) + y * math.sin(self._th_l)
-        return (x - self._w) * math.cos(self._th_r) + y * math.sin(self._th_r)
+        px, py = self._all_local[i]
+        if self._hold_left:
+            if left:
+                return px
+            rel = self._th_r - self._th_l
+            return px * math.cos(rel) + py * math.sin(rel) - self._w * math.cos(self._th_r)
+        if not left:
+            return px
+        rel = self._th_l - self._th_r
+        return px * math.cos(rel) + py * math.sin(rel) + self._w * math.cos(self._th_l)
 
     def _model_distances(self) -> tuple[float, float]:
         k = self._face
         p0, v = (k + 1) % self._n, self._v_index[k]
         if self._hold_left:
-            return self._local(p0)[0], self._along(v, False)
-        return self._along(p0, True), self._local(v)[0]
+            return self._all_local[p0][0], self._along(v, False)
+        return self._along(p0, True), self._all_local[v][0]
 
     def _solve_slide(self, *, hold_driver: bool, angle: float | None = None) -> str | None:
         """Put the fingers where the contact says, the holding finger (``hold_driver``)
@@ -313,15 +314,26 @@ class VFPlant:
         th_l, th_r = (th_h, th_f) if hl else (th_f, th_h)
         old = self._th_l, self._th_r
         self._th_l, self._th_r = th_l, th_r
-        why = self._check(th_l, th_r, self._model_distances())
+        dists = self._model_distances()
+        why = self._check(th_l, th_r, dists)
         if why is not None:
             self._th_l, self._th_r = old
             return why
+        self._dists = dists
         self._d_touch, self._touch = d_f, self._ids[i]
         self._pose_cache = None
         return None
 
     def _check(self, th_l: float, th_r: float, distances) -> str | None:
+        (a, b), (c, d), (lo, hi) = self._lim_l, self._lim_r, self._range
+        dl, dr = distances
+        if (
+            a - _EPS <= th_l <= b + _EPS
+            and c - _EPS <= th_r <= d + _EPS
+            and lo - _PAD_MARGIN <= dl <= hi + _PAD_MARGIN
+            and lo - _PAD_MARGIN <= dr <= hi + _PAD_MARGIN
+        ):
+            return None
         for side, th, (lo, hi) in (("left", th_l, self._lim_l), ("right", th_r, self._lim_r)):
             if not lo - _EPS <= th <= hi + _EPS:
                 return (
@@ -429,7 +441,8 @@ class VFPlant:
 
     def _step_slide(self, dt, drive_l, drive_r, ql, qr) -> str | None:
         hl = self._hold_left
-        before = self._model_distances()[1 if hl else 0]
+        side = 1 if hl else 0
+        before = (self._model_distances() if self._dists is None else self._dists)[side]
         if drive_l:
             why = self._solve_slide(hold_driver=hl, angle=ql)
         elif drive_r:
@@ -438,27 +451,39 @@ class VFPlant:
             why = self._solve_slide(hold_driver=True)
         if why is not None or dt <= 0.0:
             return why
-        slide = self._model_distances()[1 if hl else 0] - before
-        changed = False
-        if slide != 0.0 and (self._slip > 0.0 or self._slip_noise > 0.0):
+        slide = self._dists[side] - before
+        if slide == 0.0:
+            return None
+        changed = self._tip > 0.0 and self._tip_step(dt, slide)
+        if changed:
+            self._refresh()
+        if self._slip > 0.0 or self._slip_noise > 0.0:
             creep = -self._slip * slide
             if self._slip_noise > 0.0:
                 creep += self._slip_noise * math.sqrt(abs(slide) / _SLIP_SCALE) * self._rng.gauss()
-            self._d_flat += creep
+            self._shift(creep)
             changed = True
-        if self._tip > 0.0 and slide != 0.0:
-            changed |= self._tip_step(dt, slide)
         if changed:
-            self._refresh()
+            self._dists = self._model_distances()  # the next slide is measured from here
         return None
+
+    def _shift(self, dx: float) -> None:
+        """Move the object ``dx`` along its holding finger (slip of the sticking contact)."""
+        self._d_flat += dx
+        lx, ly = self._lpos
+        self._lpos = (lx + dx, ly)
+        self._all_local = [(x + dx, y) for x, y in self._all_local]
+        self._points = [(x + dx, y) for x, y in self._points]
+        self._pose_cache = None
 
     def _tip_step(self, dt: float, slide: float) -> bool:
         """Tip onto a corner of the holding face when the sliding pad's force, tilted by
         the friction angle against the slide, points outside that face; settle back flat
         when it points inside. Decided on the face lying flat when a slide starts or
-        reverses, then kept for the slide. Returns whether the tilt changed."""
+        reverses faster than 1 mm/s, then kept for the slide. Returns whether the tilt
+        changed."""
         sgn = 1 if slide > 0.0 else -1
-        if sgn != self._tip_sgn:
+        if sgn != self._tip_sgn and abs(slide) > _TIP_SPEED * dt:
             self._tip_sgn = sgn
             self._tip_goal = self._tip_target(sgn)
         target, pivot = self._tip_goal
