@@ -238,8 +238,17 @@ class VFPlant:
         self._tilt, self._pivot = 0.0, -1
         self._tip_sgn, self._tip_goal = 0, (0.0, -1)
         self._dists = None
-        if self._corner:
-            self._ids = list(range(self._n))
+        if self._corner:  # any corner but those of the holding face may touch the far pad
+            n = self._n
+            held = (
+                (face, (face + 1) % n)
+                if hold_left
+                else (
+                    self._v_index[face],
+                    (self._v_index[face] + 1) % n,
+                )
+            )
+            self._ids = [i for i in range(n) if i not in held]
         elif hold_left:
             self._ids = [self._v_index[face]]  # the lab's contact corner V on the right pad
         else:
