@@ -621,3 +621,63 @@ def test_random_sessions_stay_physical_and_are_reproducible(seed):
             assert a == b
         else:
             np.testing.assert_array_equal(a, b)
+
+
+SHAPES = [
+    Polygon.square(0.025),
+    Polygon.rectangle(0.02, 0.03),
+    Polygon.rectangle(0.03, 0.02),
+    Polygon.hexagon(0.012),
+    Polygon.regular(5, 0.014),
+]
+
+
+@pytest.mark.parametrize("poly", SHAPES, ids=lambda p: p.name)
+@pytest.mark.parametrize("direction", ["cw", "ccw"])
+def test_every_shape_turns_where_rotate_says_and_slides_on_the_closure(poly, direction):
+    grasp = VFGrasp(VFHand(), poly)
+    start = _turnable(grasp, direction)
+    end = rotate(grasp, start, direction)
+    hand = _slide_hand(grasp, start)
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.HIGH)
+    plant = hand.plant
+    tl0, tl_end = plant.finger_angles[0], grasp.finger_angles(end)[0]
+    for frac in np.linspace(0.0, 1.0, 21)[1:]:
+        _drive(hand, "left", tl0 + frac * (tl_end - tl0), 0.05)
+    hand.step(1.0)
+    # the end state's closure may stop the linkage a fraction of a degree short of the
+    # next face (the model's snap); switching to a slide lays the object flat on it
+    assert plant.turning is None or abs(plant.turning) > 0.9 * abs(
+        grasp.faces.exterior_at_p1[start.face if direction == "cw" else end.face]
+    )
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.LOW)
+    hand.step(0.01)
+    assert plant.turning is None
+    _same_state(plant.state, end, tol=1e-9)
+    np.testing.assert_allclose(plant.finger_angles, grasp.finger_angles(end), atol=1e-9)
+    # then a slide on the right finger, on the closure of the true grasp
+    _drive(hand, "left", plant.finger_angles[0] + 0.02, 0.5)
+    state = plant.state
+    assert state.d_left == pytest.approx(end.d_left, abs=1e-12)
+    np.testing.assert_allclose(plant.finger_angles, grasp.finger_angles(state), atol=1e-12)
+    assert plant.object_pose.distance_to(grasp.pose(state)) < 1e-12
+
+
+@pytest.mark.parametrize("poly", SHAPES, ids=lambda p: p.name)
+def test_every_shape_keeps_its_corners_out_of_the_pads_under_the_defaults(poly, rng):
+    grasp = VFGrasp(VFHand(), poly)
+    start = _turnable(grasp, "cw")
+    hand = _slide_hand(grasp, start, imp=VFImperfections(), seed=7)
+    plant = hand.plant
+    board = hand.friction_board
+    for k in range(16):
+        if k % 4 == 3:
+            board.set_friction(Finger.RIGHT, Friction.HIGH)
+        elif k % 4 == 0:
+            board.set_friction(Finger.RIGHT, Friction.LOW)
+        try:
+            _drive(hand, "left", plant.finger_angles[0] + rng.uniform(-0.04, 0.04), 0.3)
+        except GraspLostError:
+            assert plant.lost
+            break
+        assert min(_clearances(plant)) > -1e-6
