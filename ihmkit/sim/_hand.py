@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from ihmkit._validation import check_scalar
-from ihmkit.errors import ConfigurationError, StaleFeedbackError
+from ihmkit.errors import ConfigurationError, GraspLostError, StaleFeedbackError
 from ihmkit.hw.fakes import FakeFrictionBoard, FakeGripper, FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.sim._clock import SimClock
 from ihmkit.sim._plant import ActuatorState, ImposedMotion, Plant
@@ -110,6 +110,11 @@ class SimulatedHand:
         )
         self.pose_latency = check_scalar("pose_latency", pose_latency, nonnegative=True)
         self._in_flight: deque[tuple[float, Pose2D, float]] = deque()
+        self.lost: GraspLostError | None = None
+        """The plant's :class:`~ihmkit.errors.GraspLostError` once it lost the object:
+        raised from the clock advance in which it happened; later advances run the
+        devices without the plant (and the camera sees nothing), so that a controller
+        can still stop the hand safely."""
         self._events: list[_Event] = []
         self._order = itertools.count()
         self._next_frame = self.clock()
@@ -146,8 +151,12 @@ class SimulatedHand:
             self.bus.step(h)
             if self.gripper is not None:
                 self.gripper.step(h)
-            if self.plant is not None:
-                self._step_plant(h, t)
+            if self.plant is not None and self.lost is None:
+                try:
+                    self._step_plant(h, t)
+                except GraspLostError as err:  # the object is gone; the devices go on
+                    self.lost = err
+                    failed = failed or err
             self._frame(t)
             while self._events and self._events[0].time <= t:
                 try:
@@ -160,12 +169,18 @@ class SimulatedHand:
     def _frame(self, t: float) -> None:
         if self.pose_source is None or self.plant is None:
             return
+        if self.lost is not None:  # no object to see; frames in flight still arrive
+            self._deliver(t)
+            return
         if self.pose_period is None:
             self._capture(t)
         elif t + 1e-12 >= self._next_frame:
             self._capture(t)
             while self._next_frame <= t + 1e-12:
                 self._next_frame += self.pose_period
+        self._deliver(t)
+
+    def _deliver(self, t: float) -> None:
         flight = self._in_flight
         while flight and flight[0][0] <= t + 1e-12:
             _, pose, stamp = flight.popleft()

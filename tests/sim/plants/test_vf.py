@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ihmkit.errors import ConfigurationError, GraspLostError
+from ihmkit.errors import ConfigurationError, GraspLostError, StaleFeedbackError
 from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.kinematics import (
     Polygon,
@@ -216,8 +216,14 @@ def test_lost_grasp_raises_with_a_reason_and_the_plant_stops():
     lo, hi = SQUARE.hand.contact_range
     assert lo - 0.002 <= state.d_right <= hi + 0.002  # the last possible state (pads end 2 mm out)
     with pytest.raises(GraspLostError, match="cannot go on"):
-        hand.step(0.01)
+        plant.step(0.01, hand.actuators())  # the plant refuses to go on
     assert plant.finger_angles == angles
+    # the hand keeps its devices running without the object, so a controller can stop
+    assert isinstance(hand.lost, GraspLostError) and plant.lost in str(hand.lost)
+    hand.step(0.5)
+    hand.bus.set_torque(False)
+    with pytest.raises(StaleFeedbackError):
+        hand.pose_source.latest(max_age=0.2)  # the camera sees no object any more
 
 
 def test_grasp_lost_past_a_finger_limit():
@@ -605,8 +611,9 @@ def _random_session(seed, n=30):
             poses.append(plant.object_pose.as_array())
     except GraspLostError as err:
         assert plant.lost is not None and plant.lost in str(err)
+        assert hand.lost is err
         with pytest.raises(GraspLostError):
-            hand.step(0.01)
+            plant.step(0.01, hand.actuators())
         poses.append(str(err))
     return poses
 
