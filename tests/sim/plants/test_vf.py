@@ -688,3 +688,57 @@ def test_every_shape_keeps_its_corners_out_of_the_pads_under_the_defaults(poly, 
             assert plant.lost
             break
         assert min(_clearances(plant)) > -1e-6
+
+
+def _open_loop_slides(imp, seed, sliding_drives):
+    """Two slides executed open loop from the model (the finger angles of the model's
+    closure at each target), as a feedforward controller would; the final pose error, m."""
+    t1, t2 = FingerSpaceState(0.09, 0.11, 0), FingerSpaceState(0.11, 0.11, 0)
+    hand = vf_sim_hand(SQUARE, START, imperfections=imp, seed=seed)
+    bus, board = hand.bus, hand.friction_board
+    for target, flat_on, sliding in ((t1, "left", "right"), (t2, "right", "left")):
+        if flat_on == "right":
+            board.set_friction(Finger.RIGHT, Friction.HIGH)
+            board.set_friction(Finger.LEFT, Friction.LOW)
+        driver = sliding if sliding_drives else flat_on
+        other = "left" if driver == "right" else "right"
+        bus.set_operating_mode(other, OperatingMode.CURRENT)
+        bus.write_goal_currents({other: 0.48})
+        bus.set_operating_mode(driver, OperatingMode.CURRENT_BASED_POSITION)
+        bus.set_torque(True)
+        th = SQUARE.finger_angles(target, flat_on)
+        bus.write_goal_positions({driver: th[0] if driver == "left" else th[1]})
+        hand.step(2.0)
+    return hand.true_pose.distance_to(SQUARE.pose(t2, "right"))
+
+
+_DEFAULTS = VFImperfections()
+
+
+@pytest.mark.parametrize(
+    "field",
+    [
+        "calibration_offsets",
+        "tracking_error",
+        "slip_fraction",
+        "slip_noise",
+        "corner_contact",
+        "tip_angle",
+    ],
+)
+def test_each_default_imperfection_makes_open_loop_execution_drift(field, capsys):
+    imp = replace(NONE, **{field: getattr(_DEFAULTS, field)})
+    errs = [_open_loop_slides(imp, seed, drives) for seed in (0, 1) for drives in (False, True)]
+    with capsys.disabled():
+        print(
+            f"\n[open loop, two 2 cm slides] {field} alone: {np.round(np.array(errs) * 1e3, 2)} mm"
+        )
+    assert max(errs) > 5e-5  # each moves the object measurably off the model's path
+    assert max(_open_loop_slides(NONE, 0, d) for d in (False, True)) < 1e-9
+
+
+def test_the_default_imperfections_drift_by_millimetres_per_pair_of_slides(capsys):
+    errs = [_open_loop_slides(_DEFAULTS, seed, drives) for seed in range(4) for drives in (0, 1)]
+    with capsys.disabled():
+        print(f"\n[open loop, two 2 cm slides] defaults: {np.round(np.array(errs) * 1e3, 2)} mm")
+    assert min(errs) > 3e-4 and max(errs) < 1e-2
