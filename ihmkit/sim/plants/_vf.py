@@ -10,7 +10,12 @@ The object is a rigid polygon between two fingers (VF paper, Sec. 2 and Fig. 2):
   kinematics' :func:`~ihmkit.kinematics.sweep_angles`): clockwise it pivots on the
   upper corner of the face on the left finger and the right contact ``V``,
   counter-clockwise on the face's lower corner and the corner above ``V``; the turn
-  ends when the next face lies flat on the left finger.
+  ends when the next face lies flat on the left finger (within 1e-4 rad), or when the
+  surfaces switch to a slide past half the turn. Under the lab's contact model it then
+  snaps to the kinematics' end state (:func:`~ihmkit.kinematics.rotate`, both fingers
+  at its closure, about a degree of finger angle); under the physical one the face lies
+  flat at its pinned corner and the corner that touches the right pad stays pinned
+  through the turn (another one reaching the pad takes over).
 
 Each substep one finger *drives* - a powered servo in a position (or velocity) mode,
 as the controller commands it - and the other, pushing in current mode (or unpowered),
@@ -22,6 +27,9 @@ fingers, pass a finger's limit or leave a pad (its contact corner more than 2 mm
 the hand's contact range, whose ends are the planner's limits), :meth:`VFPlant.step`
 raises :class:`~ihmkit.errors.GraspLostError` with the reason and refuses every later
 step, so the plant never continues from an impossible state.
+
+Speed: plain floats throughout (:mod:`ihmkit.sim.plants._vf_contact`), a few
+microseconds a substep (``benchmarks/test_bench_vf_plant.py``).
 
 Decisions where the paper is silent: in {low, low} the object stays flat on the
 finger it lies on (a face contact still carries a small object's weight, REFERENCE.md
@@ -47,8 +55,9 @@ from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.kinematics import VFGrasp
 from ihmkit.sim._plant import ActuatorState, ImposedMotion
 from ihmkit.sim.plants._vf_contact import follower_angle, holding_angle
+from ihmkit.sim.plants._vf_held import HeldObject
 from ihmkit.sim.plants._vf_imperfections import VFImperfections
-from ihmkit.sim.plants._vf_turn import Linkage
+from ihmkit.sim.plants._vf_turn import Linkage, repin, start_linkage
 from ihmkit.state import Finger, FingerSpaceState, Friction, Pose2D
 
 __all__ = ["VFPlant"]
@@ -58,8 +67,6 @@ _TWO_PI = 2.0 * math.pi
 _EPS = 1e-9
 _FLAT = 1e-4  # rad: a turn this close to the next face has laid the object flat on it
 _PAD_MARGIN = 0.002  # m: the pads reach this far beyond the contact range (the planner's)
-_TIP_RATE = 1.0  # rad/s at which the object tips onto a corner and settles back
-_TIP_SPEED = 1e-3  # m/s: slower slides keep the tipping decided before (no chatter)
 _SLIP_SCALE = 0.01  # m: slip_noise is the slip's standard deviation over this slide
 _APART = "the fingers opened wider than the object during a turn: it would fall"
 
@@ -139,30 +146,15 @@ class VFPlant:
         self._mu = imp.low_friction
         self._slip, self._slip_noise = imp.slip_fraction, imp.slip_noise
         self._track = imp.tracking_error
-        self._verts = [(float(x), float(y)) for x, y in grasp.polygon.vertices]
-        self._n = len(self._verts)
-        f = grasp.faces
-        self._f = {
-            key: [float(v) for v in getattr(f, key)]
-            for key in (
-                "length", "b_left", "a_left", "alpha", "b_right", "a_right", "right_angle",
-                "below_v", "above_v", "exterior_at_p1",
-            )
-        }  # fmt: skip
-        self._face_t = [[float(v) for v in row] for row in f.t_all]
-        self._face_n = [[float(v) for v in row] for row in f.n_all]
-        self._face_t_r = [[float(v) for v in row] for row in f.t_all_right]
-        self._face_n_r = [[float(v) for v in row] for row in f.n_all_right]
-        self._v_index = [int(j) for j in f.v_index]
+        self._obj = HeldObject(grasp, imp.corner_contact)
         self._th_l, self._th_r = float(th_l), float(th_r)
         self._dev_l = self._dev_r = 0.0
         self.lost: str | None = None
         """Why the grasp was lost, or None while the object is held."""
         self._turn: Linkage | None = None
         self._impose_all = False
-        self._pose_cache: Pose2D | None = None
         hold_left = flat_on is Finger.LEFT
-        self._place_flat(hold_left, start.face, start.d_left if hold_left else start.d_right)
+        self._lay(hold_left, start.face, start.d_left if hold_left else start.d_right)
         why = self._solve_slide(hold_driver=True)
         if why is not None:
             raise ConfigurationError(f"cannot start the VF plant at {start}: {why}")
@@ -181,7 +173,7 @@ class VFPlant:
     @property
     def flat_on(self) -> Finger:
         """The finger the object lies on (the left one during a turn)."""
-        return Finger.LEFT if self._hold_left else Finger.RIGHT
+        return Finger.LEFT if self._obj.hold_left else Finger.RIGHT
 
     @property
     def turning(self) -> float | None:
@@ -192,7 +184,7 @@ class VFPlant:
     @property
     def tilt(self) -> float:
         """How far the object has tipped onto a corner of its holding face, rad."""
-        return self._tilt
+        return self._obj.tilt
 
     @property
     def touching(self) -> tuple[int, float]:
@@ -210,112 +202,44 @@ class VFPlant:
         the state it started from."""
         if self._turn is not None:
             return self._turn_start
-        dl, dr = self._model_distances()
-        return FingerSpaceState(dl, dr, self._face)
+        dl, dr = self._obj.model_distances(self._th_l, self._th_r)
+        return FingerSpaceState(dl, dr, self._obj.face)
 
     @property
     def object_pose(self) -> Pose2D:
         """The object's true pose in the hand frame (centroid, orientation), m and rad."""
-        if self._pose_cache is None:
-            if self._turn is not None:
-                t = self._turn
-                self._pose_cache = Pose2D(t.x, t.y, _wrap(t.theta))
-            else:
-                lx, ly = self._lpos
-                th, ox = (self._th_l, 0.0) if self._hold_left else (self._th_r, self._w)
-                c, s = math.cos(th), math.sin(th)
-                self._pose_cache = Pose2D(
-                    ox + c * lx - s * ly, s * lx + c * ly, _wrap(th + self._lth)
-                )
-        return self._pose_cache
+        if self._turn is not None:
+            t = self._turn
+            return Pose2D(t.x, t.y, _wrap(t.theta))
+        x, y, theta = self._obj.pose(self._th_l, self._th_r)
+        return Pose2D(x, y, _wrap(theta))
 
     # ---- the object on its holding finger ----------------------------------------
-    def _place_flat(self, hold_left: bool, face: int, d_hold: float) -> None:
-        """Put the object flat on the holding finger with its contact corner (``P0``
-        on the left, ``V`` on the right) at ``d_hold``: Eq. (1) of the VF paper and its
-        mirror."""
-        self._hold_left, self._face, self._d_flat = hold_left, face, d_hold
-        self._tilt, self._pivot = 0.0, -1
-        self._tip_sgn, self._tip_goal = 0, (0.0, -1)
+    def _lay(self, hold_left: bool, face: int, d_hold: float) -> None:
+        """Lay the object flat on the holding finger (:meth:`HeldObject.place_flat`)."""
+        self._obj.place_flat(hold_left, face, d_hold)
         self._dists = None
-        if self._corner:  # any corner but those of the holding face may touch the far pad
-            n = self._n
-            held = (
-                (face, (face + 1) % n)
-                if hold_left
-                else (
-                    self._v_index[face],
-                    (self._v_index[face] + 1) % n,
-                )
-            )
-            self._ids = [i for i in range(n) if i not in held]
-        elif hold_left:
-            self._ids = [self._v_index[face]]  # the lab's contact corner V on the right pad
-        else:
-            self._ids = [(face + 1) % self._n]  # P0, the face's lower corner, on the left pad
-        self._refresh()
 
-    def _flat_pose(self, hold_left, face, d):
-        f, fw = self._f, self._fw
-        if hold_left:
-            return d + f["b_left"][face], -(fw + f["a_left"][face]), f["alpha"][face]
-        return d + f["b_right"][face], fw + f["a_right"][face], -f["right_angle"][face]
-
-    def _refresh(self) -> None:
-        """The object's pose in the holding finger's frame and its contact candidates,
-        from the flat pose and the tilt about the pivot corner."""
-        lx, ly, lth = self._flat_pose(self._hold_left, self._face, self._d_flat)
-        if self._tilt != 0.0:
-            vx, vy = self._verts[self._pivot]
-            c, s = math.cos(lth), math.sin(lth)
-            px, py = lx + c * vx - s * vy, ly + s * vx + c * vy
-            c, s = math.cos(self._tilt), math.sin(self._tilt)
-            lx, ly = px + c * (lx - px) - s * (ly - py), py + s * (lx - px) + c * (ly - py)
-            lth += self._tilt
-        self._lpos, self._lth = (lx, ly), lth
-        c, s = math.cos(lth), math.sin(lth)
-        self._all_local = [(lx + c * vx - s * vy, ly + s * vx + c * vy) for vx, vy in self._verts]
-        self._points = [self._all_local[i] for i in self._ids]
-        self._pose_cache = None
-
-    def _local(self, i: int) -> tuple[float, float]:
-        """Vertex ``i`` in the holding finger's frame, m."""
-        return self._all_local[i]
-
-    def _along(self, i: int, left: bool) -> float:
-        """Vertex ``i``'s distance along a finger (its projection on the finger's axis)."""
-        px, py = self._all_local[i]
-        if self._hold_left:
-            if left:
-                return px
-            rel = self._th_r - self._th_l
-            return px * math.cos(rel) + py * math.sin(rel) - self._w * math.cos(self._th_r)
-        if not left:
-            return px
-        rel = self._th_l - self._th_r
-        return px * math.cos(rel) + py * math.sin(rel) + self._w * math.cos(self._th_l)
-
-    def _model_distances(self) -> tuple[float, float]:
-        k = self._face
-        p0, v = (k + 1) % self._n, self._v_index[k]
-        if self._hold_left:
-            return self._all_local[p0][0], self._along(v, False)
-        return self._along(p0, True), self._all_local[v][0]
+    def _switch_hold(self, hold_left: bool) -> None:
+        """Settle the object flat on the other finger about the corner touching it."""
+        obj = self._obj
+        d = obj.settled(hold_left, self._touch, self._d_touch, self._th_l, self._th_r)
+        self._lay(hold_left, obj.face, d)
 
     def _solve_slide(self, *, hold_driver: bool, angle: float | None = None) -> str | None:
         """Put the fingers where the contact says, the holding finger (``hold_driver``)
         or the sliding one at ``angle`` (default: where it is). Returns why the grasp is
         lost, or None (and then the fingers have moved)."""
-        w, fw, hl = self._w, self._fw, self._hold_left
+        w, fw, hl = self._w, self._fw, self._obj.hold_left
         if hold_driver:
             th_h = (self._th_l if hl else self._th_r) if angle is None else angle
-            res = follower_angle(hl, th_h, self._points, w, fw)
+            res = follower_angle(hl, th_h, self._obj.points, w, fw)
             if res is None:
                 return "an object corner reached the sliding finger's joint"
             th_f, d_f, i = res
         else:
             th_f = (self._th_r if hl else self._th_l) if angle is None else angle
-            res = holding_angle(hl, th_f, self._points, w, fw)
+            res = holding_angle(hl, th_f, self._obj.points, w, fw)
             if res is None:
                 side = "right" if hl else "left"
                 return f"the {side} finger moved out of the object's reach (the grasp opened)"
@@ -323,14 +247,13 @@ class VFPlant:
         th_l, th_r = (th_h, th_f) if hl else (th_f, th_h)
         old = self._th_l, self._th_r
         self._th_l, self._th_r = th_l, th_r
-        dists = self._model_distances()
+        dists = self._obj.model_distances(self._th_l, self._th_r)
         why = self._check(th_l, th_r, dists)
         if why is not None:
             self._th_l, self._th_r = old
             return why
         self._dists = dists
-        self._d_touch, self._touch = d_f, self._ids[i]
-        self._pose_cache = None
+        self._d_touch, self._touch = d_f, self._obj.ids[i]
         return None
 
     def _check(self, th_l: float, th_r: float, distances) -> str | None:
@@ -358,28 +281,6 @@ class VFPlant:
                     f"the pad spans [{lo * 1e3:g}, {hi * 1e3:g}] mm"
                 )
         return None
-
-    def _switch_hold(self, hold_left: bool) -> None:
-        """Settle the object flat on the other finger about the corner touching it: the
-        face through ``V`` going up the right finger, or the face ``P0 P1`` on the left."""
-        k, n, f = self._face, self._n, self._f
-        v, p0 = self._v_index[k], (k + 1) % n
-        i, d = self._touch, self._d_touch
-        if hold_left:  # the left pad touches P0 (the model) or P1 = v[k]
-            if i == p0:
-                new = d
-            elif i == k:
-                new = d - f["length"][k]
-            else:
-                new = self._model_distances()[0]
-        else:  # the right pad touches V (the model) or the corner above it
-            if i == v:
-                new = d
-            elif i == (v + 1) % n:
-                new = d - f["above_v"][k]
-            else:
-                new = self._model_distances()[1]
-        self._place_flat(hold_left, k, new)
 
     # ---- the seam ------------------------------------------------------------------
     def step(self, dt: float, actuators: ActuatorState) -> ImposedMotion:
@@ -410,7 +311,7 @@ class VFPlant:
         raw_l, raw_r = read_l - self._off_l, read_r - self._off_r
         if drive_l and drive_r:  # both position-controlled: the one that moved drives
             ml, mr = abs(raw_l - old_l - self._dev_l), abs(raw_r - old_r - self._dev_r)
-            if ml > mr or (ml == mr and self._hold_left):
+            if ml > mr or (ml == mr and self._obj.hold_left):
                 drive_r = False
             else:
                 drive_l = False
@@ -427,7 +328,7 @@ class VFPlant:
             if self._turn is not None:
                 why = self._end_turn_early()
             hold = friction.holding_finger
-            if why is None and hold is not None and (hold is Finger.LEFT) != self._hold_left:
+            if why is None and hold is not None and (hold is Finger.LEFT) != self._obj.hold_left:
                 self._switch_hold(hold is Finger.LEFT)
             if why is None:
                 why = self._step_slide(dt, drive_l, drive_r, ql, qr)
@@ -449,9 +350,13 @@ class VFPlant:
         return ImposedMotion(pos, vel)
 
     def _step_slide(self, dt, drive_l, drive_r, ql, qr) -> str | None:
-        hl = self._hold_left
+        hl = self._obj.hold_left
         side = 1 if hl else 0
-        before = (self._model_distances() if self._dists is None else self._dists)[side]
+        before = (
+            self._obj.model_distances(self._th_l, self._th_r)
+            if self._dists is None
+            else self._dists
+        )[side]
         if drive_l:
             why = self._solve_slide(hold_driver=hl, angle=ql)
         elif drive_r:
@@ -463,82 +368,20 @@ class VFPlant:
         slide = self._dists[side] - before
         if slide == 0.0:
             return None
-        changed = self._tip > 0.0 and self._tip_step(dt, slide)
+        changed = self._tip > 0.0 and self._obj.tip(
+            dt, slide, self._touch, self._th_l, self._th_r, self._tip, self._mu
+        )
         if changed:
-            self._refresh()
+            self._obj.refresh()
         if self._slip > 0.0 or self._slip_noise > 0.0:
             creep = -self._slip * slide
             if self._slip_noise > 0.0:
                 creep += self._slip_noise * math.sqrt(abs(slide) / _SLIP_SCALE) * self._rng.gauss()
-            self._shift(creep)
+            self._obj.shift(creep)
             changed = True
-        if changed:
-            self._dists = self._model_distances()  # the next slide is measured from here
+        if changed:  # the next slide is measured from here
+            self._dists = self._obj.model_distances(self._th_l, self._th_r)
         return None
-
-    def _shift(self, dx: float) -> None:
-        """Move the object ``dx`` along its holding finger (slip of the sticking contact)."""
-        self._d_flat += dx
-        lx, ly = self._lpos
-        self._lpos = (lx + dx, ly)
-        self._all_local = [(x + dx, y) for x, y in self._all_local]
-        self._points = [(x + dx, y) for x, y in self._points]
-        self._pose_cache = None
-
-    def _tip_step(self, dt: float, slide: float) -> bool:
-        """Tip onto a corner of the holding face when the sliding pad's force, tilted by
-        the friction angle against the slide, points outside that face; settle back flat
-        when it points inside. Decided on the face lying flat when a slide starts or
-        reverses faster than 1 mm/s, then kept for the slide. Returns whether the tilt
-        changed."""
-        sgn = 1 if slide > 0.0 else -1
-        if sgn != self._tip_sgn and abs(slide) > _TIP_SPEED * dt:
-            self._tip_sgn = sgn
-            self._tip_goal = self._tip_target(sgn)
-        target, pivot = self._tip_goal
-        if self._tilt != 0.0 and pivot != self._pivot:
-            target, pivot = 0.0, self._pivot  # back flat before tipping the other way
-        step = _TIP_RATE * dt
-        if abs(target - self._tilt) <= step:
-            new = target
-        else:
-            new = self._tilt + math.copysign(step, target - self._tilt)
-        if new == self._tilt:
-            return False
-        self._tilt, self._pivot = new, (pivot if new != 0.0 else -1)
-        return True
-
-    def _tip_target(self, sgn: int) -> tuple[float, int]:
-        """``(tilt, pivot corner)`` the sliding pad's force leads to, for a slide whose
-        contact moves up (``sgn`` = 1) or down (-1) the sliding finger."""
-        hl, k, fw, mu = self._hold_left, self._face, self._fw, self._mu
-        lx, ly, lth = self._flat_pose(hl, k, self._d_flat)
-        vx, vy = self._verts[self._touch]
-        c, sn = math.cos(lth), math.sin(lth)
-        cx, cy = lx + c * vx - sn * vy, ly + sn * vx + c * vy  # the contact, flat
-        if hl:  # the right pad pushes along m_R, friction along -sgn u_R (left frame)
-            rel = self._th_r - self._th_l
-            fx = -math.sin(rel) - sgn * mu * math.cos(rel)
-            fy = math.cos(rel) - sgn * mu * math.sin(rel)
-            surface, lower, upper = -fw, (k + 1) % self._n, k
-            span = self._f["length"][k]
-            lift_lower = -1.0  # P1 lifts off when the object turns clockwise about P0
-        else:  # the left pad pushes along n_L, friction along -sgn u_L (right frame)
-            rel = self._th_l - self._th_r
-            fx = math.sin(rel) - sgn * mu * math.cos(rel)
-            fy = -math.cos(rel) - sgn * mu * math.sin(rel)
-            surface, lower = fw, self._v_index[k]
-            upper = (lower + 1) % self._n
-            span = self._f["above_v"][k]
-            lift_lower = 1.0
-        if abs(fy) < 1e-12:
-            return 0.0, -1
-        hit = cx + (surface - cy) / fy * fx  # where the force's line meets the holding pad
-        if hit < self._d_flat:
-            return lift_lower * self._tip, lower
-        if hit > self._d_flat + span:
-            return -lift_lower * self._tip, upper
-        return 0.0, -1
 
     # ---- turns ---------------------------------------------------------------------
     def _step_turn(self, drive_l, drive_r, ql, qr) -> tuple[str | None, bool]:
@@ -547,16 +390,25 @@ class VFPlant:
             return (self._solve_slide(hold_driver=True) if self._turn is None else None), False
         angle = ql if drive_l else qr
         if self._turn is None:
-            if not self._hold_left or self._tilt != 0.0:
+            if not self._obj.hold_left or self._obj.tilt != 0.0:
                 # a turn starts from the object flat on the left finger, in contact
-                if self._hold_left:
-                    self._place_flat(True, self._face, self._d_flat)
+                if self._obj.hold_left:
+                    self._lay(True, self._obj.face, self._obj.d_flat)
                 else:
                     self._switch_hold(True)
                 why = self._solve_slide(hold_driver=drive_l, angle=angle)
                 return why, False
             for cw in (True, False):
-                turn = self._start_turn(cw, drive_l)
+                turn = start_linkage(
+                    self._obj,
+                    cw,
+                    self._corner,
+                    self._touch,
+                    self._d_touch,
+                    self._th_l,
+                    self._th_r,
+                    drive_l,
+                )
                 if turn is None:
                     continue
                 out = turn.solve(drive_l, angle)
@@ -579,84 +431,20 @@ class VFPlant:
         if (turn.moved < 0.0) if turn.cw else (turn.moved > 0.0):
             # back on the face it started from; maybe it turns the other way
             self._turn = None
-            self._place_flat(True, self._face, self._d_flat)
+            self._lay(True, self._obj.face, self._obj.d_flat)
             why = self._solve_slide(hold_driver=True, angle=turn.th_start)
             if why is not None:
                 return why, False
             return self._step_turn(drive_l, drive_r, ql, qr)
         return self._accept_turn(turn, drive_l, angle), False
 
-    def _start_turn(self, cw: bool, left_drives: bool) -> Linkage | None:
-        """The linkage of a turn from the object flat on the left finger, placed at the
-        fingers' present angles (None when it does not close there)."""
-        k, n, f, fw = self._face, self._n, self._f, self._fw
-        j = self._v_index[k]
-        if cw:
-            pin_a, pin_b = k, j  # P1 and V
-            b_x = self._along(j, False)
-            end = f["exterior_at_p1"][k]
-        else:
-            pin_a, pin_b = (k + 1) % n, (j + 1) % n  # P0 and the corner above V
-            b_x = self._along(j, False) + f["above_v"][k]  # the inverse of the cw turn
-            end = -f["exterior_at_p1"][(k + 1) % n]
-        if self._corner:  # the physical contact: the corner that touches stays pinned
-            pin_b, b_x = self._touch, self._d_touch
-        turn = Linkage(
-            cw,
-            self._verts[pin_a],
-            self._verts[pin_b],
-            self._local(pin_a),
-            (b_x, fw),
-            self._lth,
-            end,
-            self._w,
-            self._th_l,
-            self._th_r,
-        )
-        if turn.solve(left_drives, self._th_l if left_drives else self._th_r) is not None:
-            return None
-        turn.p0 = turn.progress
-        return turn
-
-    def _repin(self, turn: Linkage, left_drives: bool, angle: float) -> Linkage:
-        """The physical contact in a turn: when another corner reaches the right pad, it
-        becomes the pinned one (the first pin lifts off)."""
-        w, fw = self._w, self._fw
-        c, s = math.cos(turn.theta), math.sin(turn.theta)
-        cr, sr = math.cos(turn.th_r), math.sin(turn.th_r)
-        deepest, worst = -1, -1e-9
-        for i, (vx, vy) in enumerate(self._verts):
-            px, py = turn.x + c * vx - s * vy - w, turn.y + s * vx + c * vy
-            gap = -px * sr + py * cr - fw
-            if gap < worst:
-                deepest, worst, along = i, gap, px * cr + py * sr
-        if deepest < 0:
-            return turn
-        new = Linkage(
-            turn.cw,
-            turn.body_a,
-            self._verts[deepest],
-            turn.a_local,
-            (along, fw),
-            turn.rel0,
-            turn.end,
-            w,
-            turn.th_l,
-            turn.th_r,
-        )
-        if new.solve(left_drives, angle) is not None:
-            return turn
-        new.p0, new.th_start = turn.p0, turn.th_start
-        return new
-
     def _accept_turn(self, turn: Linkage, left_drives: bool, angle: float) -> str | None:
         if self._corner:
-            turn = self._repin(turn, left_drives, angle)
+            turn = repin(self._obj, turn, left_drives, angle)
         why = self._check(turn.th_l, turn.th_r, (self._turn_start.d_left, self._turn_start.d_right))
         if why is not None:
             return why
         self._th_l, self._th_r = turn.th_l, turn.th_r
-        self._pose_cache = None
         self._turn = turn
         if turn.done(_FLAT):
             return self._finish_turn(left_drives, angle)
@@ -667,7 +455,7 @@ class VFPlant:
         the kinematics' end state (:func:`~ihmkit.kinematics.rotate`), both fingers at
         its closure; the physical one lays the face flat on the left pad at its pinned
         corner, the driving finger where it is."""
-        turn, f, k, n = self._turn, self._f, self._face, self._n
+        turn, f, k, n = self._turn, self._obj.f, self._obj.face, self._obj.n
         start = self._turn_start
         self._turn = None
         if turn.cw:
@@ -689,13 +477,13 @@ class VFPlant:
             why = self._check(th_l, th_r, (dl, dr))
             if why is not None:
                 return why
-            self._place_flat(True, face, dl)
+            self._lay(True, face, dl)
             self._th_l, self._th_r = th_l, th_r
-            self._d_touch, self._touch = dr, self._v_index[face]
+            self._d_touch, self._touch = dr, self._obj.v_index[face]
             self._impose_all = True  # the model's snap moves both fingers
             return None
         a_x = turn.a_local[0]  # the pinned corner's place on the left pad
-        self._place_flat(True, face, a_x if turn.cw else a_x - f["length"][face])
+        self._lay(True, face, a_x if turn.cw else a_x - f["length"][face])
         if left_drives is None:
             return self._solve_slide(hold_driver=True)
         return self._solve_slide(hold_driver=left_drives, angle=angle)
@@ -705,6 +493,6 @@ class VFPlant:
         turn = self._turn
         if abs(turn.progress) < 0.5 * abs(turn.end):
             self._turn = None
-            self._place_flat(True, self._face, self._d_flat)
+            self._lay(True, self._obj.face, self._obj.d_flat)
             return None
         return self._finish_turn(None, None)

@@ -12,8 +12,9 @@ from __future__ import annotations
 import math
 
 from ihmkit.sim.plants._vf_contact import circle_meet
+from ihmkit.sim.plants._vf_held import HeldObject
 
-__all__ = ["Linkage"]
+__all__ = ["Linkage", "repin", "start_linkage"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -107,3 +108,77 @@ class Linkage:
     def done(self, tol: float) -> bool:
         """True when the next face lies flat on the left finger (within ``tol`` rad)."""
         return self.progress >= self.end - tol if self.cw else self.progress <= self.end + tol
+
+
+def start_linkage(
+    obj: HeldObject, cw, corner_contact, touch, d_touch, th_l, th_r, left_drives
+) -> Linkage | None:
+    """The linkage of a turn from the object lying flat on the left finger, placed at the
+    fingers' present angles ``th_l``, ``th_r`` (None when it does not close there).
+
+    Clockwise it pivots on the face's upper corner ``P1`` and the right contact ``V``;
+    counter-clockwise on its lower corner ``P0`` and the corner above ``V``, at the
+    distance that makes it the exact inverse of the clockwise turn ending here (the
+    kinematics' :func:`~ihmkit.kinematics.rotate`). With the physical contact, the
+    corner ``touch`` that touches the right pad at ``d_touch`` m is pinned instead.
+    """
+    k, n, f, fw = obj.face, obj.n, obj.f, obj.fw
+    j = obj.v_index[k]
+    if cw:
+        pin_a, pin_b = k, j
+        b_x = obj.along(j, False, th_l, th_r)
+        end = f["exterior_at_p1"][k]
+    else:
+        pin_a, pin_b = (k + 1) % n, (j + 1) % n
+        b_x = obj.along(j, False, th_l, th_r) + f["above_v"][k]
+        end = -f["exterior_at_p1"][(k + 1) % n]
+    if corner_contact:
+        pin_b, b_x = touch, d_touch
+    turn = Linkage(
+        cw,
+        obj.verts[pin_a],
+        obj.verts[pin_b],
+        obj.all_local[pin_a],
+        (b_x, fw),
+        obj.lth,
+        end,
+        obj.w,
+        th_l,
+        th_r,
+    )
+    if turn.solve(left_drives, th_l if left_drives else th_r) is not None:
+        return None
+    turn.p0 = turn.progress
+    return turn
+
+
+def repin(obj: HeldObject, turn: Linkage, left_drives: bool, angle: float) -> Linkage:
+    """The physical contact in a turn: when another corner reaches the right pad, it
+    becomes the pinned one (the first pin lifts off); ``turn`` itself otherwise."""
+    w, fw = obj.w, obj.fw
+    c, s = math.cos(turn.theta), math.sin(turn.theta)
+    cr, sr = math.cos(turn.th_r), math.sin(turn.th_r)
+    deepest, worst, along = -1, -1e-9, 0.0
+    for i, (vx, vy) in enumerate(obj.verts):
+        px, py = turn.x + c * vx - s * vy - w, turn.y + s * vx + c * vy
+        gap = -px * sr + py * cr - fw
+        if gap < worst:
+            deepest, worst, along = i, gap, px * cr + py * sr
+    if deepest < 0:
+        return turn
+    new = Linkage(
+        turn.cw,
+        turn.body_a,
+        obj.verts[deepest],
+        turn.a_local,
+        (along, fw),
+        turn.rel0,
+        turn.end,
+        w,
+        turn.th_l,
+        turn.th_r,
+    )
+    if new.solve(left_drives, angle) is not None:
+        return turn
+    new.p0, new.th_start = turn.p0, turn.th_start
+    return new
