@@ -33,7 +33,8 @@ def vf_sim_hand(
     friction board switches in ``switch_delay`` and starts in the slide mode that holds
     the object on ``flat_on``; the camera sees the plant at ``camera_fps`` with
     ``camera_noise`` and ``camera_latency``. One ``seed`` seeds the plant, the servo bus
-    and the camera. ``kwargs`` go to :class:`SimulatedHand` (``max_substep``, ...).
+    and the camera. ``kwargs`` go to :class:`SimulatedHand` (``max_substep``, or a
+    ``pose_period`` / ``pose_latency`` that overrides the imperfections').
 
     Parameters
     ----------
@@ -74,6 +75,8 @@ def vf_sim_hand(
     friction = (
         FrictionMode.SLIDE_ON_RIGHT if plant.flat_on is Finger.LEFT else FrictionMode.SLIDE_ON_LEFT
     )
+    options = {"pose_period": 1.0 / imp.camera_fps, "pose_latency": imp.camera_latency}
+    options.update(kwargs)
     return SimulatedHand.vf_hand(
         plant,
         clock=clock,
@@ -83,7 +86,5 @@ def vf_sim_hand(
         left=motors[0],
         right=motors[1],
         friction=friction,
-        pose_period=1.0 / imp.camera_fps,
-        pose_latency=imp.camera_latency,
-        **kwargs,
+        **options,
     )

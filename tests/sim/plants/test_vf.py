@@ -742,3 +742,29 @@ def test_the_default_imperfections_drift_by_millimetres_per_pair_of_slides(capsy
     with capsys.disabled():
         print(f"\n[open loop, two 2 cm slides] defaults: {np.round(np.array(errs) * 1e3, 2)} mm")
     assert min(errs) > 3e-4 and max(errs) < 1e-2
+
+
+def test_imperfections_are_validated_and_described():
+    assert set(VFImperfections().describe()) >= {
+        "switch_delay",
+        "camera_noise",
+        "camera_latency",
+        "calibration_offsets",
+        "tracking_error",
+        "slip_fraction",
+        "slip_noise",
+        "corner_contact",
+        "tip_angle",
+    }
+    for bad in (
+        {"slip_fraction": -0.1},
+        {"camera_noise": (0.1, 0.1)},
+        {"corner_contact": 1},
+        {"tip_angle": math.radians(45.0)},
+        {"camera_fps": 0.0},
+        {"calibration_offsets": (0.0, float("nan"))},
+    ):
+        with pytest.raises(ConfigurationError):
+            VFImperfections(**bad)
+    hand = vf_sim_hand(SQUARE, START, imperfections=NONE, pose_period=0.1, max_substep=0.001)
+    assert hand.pose_period == 0.1 and hand.max_substep == 0.001
