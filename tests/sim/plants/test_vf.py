@@ -768,3 +768,22 @@ def test_imperfections_are_validated_and_described():
             VFImperfections(**bad)
     hand = vf_sim_hand(SQUARE, START, imperfections=NONE, pose_period=0.1, max_substep=0.001)
     assert hand.pose_period == 0.1 and hand.max_substep == 0.001
+
+
+def test_a_turn_driven_by_the_right_finger_ends_where_rotate_says():
+    start = _turnable(SQUARE, "cw")
+    end = rotate(SQUARE, start, "cw")
+    hand = _slide_hand(start=start, driver=Finger.RIGHT)
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.HIGH)
+    plant = hand.plant
+    tr0, tr_end = plant.finger_angles[1], SQUARE.finger_angles(end)[1]
+    turned = []
+    for frac in np.linspace(0.0, 1.0, 21)[1:]:
+        _drive(hand, "right", tr0 + frac * (tr_end - tr0), 0.05)
+        turned.append(plant.turning)
+    hand.step(1.0)
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.LOW)
+    hand.step(0.01)
+    assert sum(t is not None for t in turned) > 10
+    _same_state(plant.state, end, tol=1e-9)
+    np.testing.assert_allclose(plant.finger_angles, SQUARE.finger_angles(end), atol=1e-9)
