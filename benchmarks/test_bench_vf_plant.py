@@ -96,12 +96,16 @@ def _episode(hand, seconds, tick=1.0 / 30.0):
     return state
 
 
+@pytest.mark.parametrize(
+    "imp", [VFImperfections.none(), VFImperfections()], ids=["none", "default"]
+)
 @pytest.mark.benchmark(group="vf-hand-episode")
-def test_simulated_seconds_per_wall_second(benchmark):
-    """20 simulated seconds of the whole hand (default imperfections), 2 ms substeps."""
+def test_simulated_seconds_per_wall_second(benchmark, imp):
+    """20 simulated seconds of the whole hand, 2 ms substeps (real-time factor in the
+    benchmark's extra_info: simulated seconds per wall second)."""
 
     def run():
-        hand = vf_sim_hand(GRASP, START, seed=2, flat_on=Finger.LEFT)
+        hand = vf_sim_hand(GRASP, START, imperfections=imp, seed=2, flat_on=Finger.LEFT)
         t0 = time.perf_counter()
         state = _episode(hand, 20.0)
         wall = time.perf_counter() - t0
