@@ -494,5 +494,5 @@ class VFPlant:
         if abs(turn.progress) < 0.5 * abs(turn.end):
             self._turn = None
             self._lay(True, self._obj.face, self._obj.d_flat)
-            return None
+            return self._solve_slide(hold_driver=True)  # in contact again
         return self._finish_turn(None, None)
