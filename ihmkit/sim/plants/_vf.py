@@ -68,6 +68,13 @@ _EPS = 1e-9
 _FLAT = 1e-4  # rad: a turn this close to the next face has laid the object flat on it
 _PAD_MARGIN = 0.002  # m: the pads reach this far beyond the contact range (the planner's)
 _SLIP_SCALE = 0.01  # m: slip_noise is the slip's standard deviation over this slide
+_TURN = "turn"
+_HOLDS = {  # surfaces -> does the left finger hold the object (None: stays as it lies)
+    (Friction.HIGH, Friction.LOW): True,
+    (Friction.LOW, Friction.HIGH): False,
+    (Friction.HIGH, Friction.HIGH): _TURN,
+    (Friction.LOW, Friction.LOW): None,
+}
 _APART = "the fingers opened wider than the object during a turn: it would fall"
 
 
@@ -321,15 +328,15 @@ class VFPlant:
         self._dev_r = self._track if drive_r and push_l else 0.0
         ql, qr = raw_l - self._dev_l, raw_r - self._dev_r
         blocked = False
-        if friction.left is Friction.HIGH and friction.right is Friction.HIGH:
+        hold = _HOLDS[friction.left, friction.right]
+        if hold is _TURN:
             why, blocked = self._step_turn(drive_l, drive_r, ql, qr)
         else:
             why = None
             if self._turn is not None:
                 why = self._end_turn_early()
-            hold = friction.holding_finger
-            if why is None and hold is not None and (hold is Finger.LEFT) != self._obj.hold_left:
-                self._switch_hold(hold is Finger.LEFT)
+            if why is None and hold is not None and hold != self._obj.hold_left:
+                self._switch_hold(hold)
             if why is None:
                 why = self._step_slide(dt, drive_l, drive_r, ql, qr)
         if why is not None:
