@@ -16,11 +16,15 @@ class VFImperfections:
     """Imperfections of a simulated VF hand, each with its physical meaning and source.
 
     The defaults are the "default imperfections" of issue 8: what makes open-loop
-    execution of a plan drift on the lab's hand (VF paper, Sec. 3: the planner ends
-    1.2 cm from its goals, Table 1). :meth:`none` is the perfect hand, in which the
-    plant follows the kinematics' model exactly. Geometry error (a true object or
-    hand that differs from the controller's) is not a field: the plant takes its own
-    true :class:`~ihmkit.kinematics.VFGrasp`.
+    execution of a plan drift on the lab's hand, each at the magnitude its source
+    gives. Together they move a model-commanded plan of two to five actions about
+    1.5-2.5 mm off its end (``tests/sim/plants/test_vf.py`` prints the figures); the
+    paper's planner ended 1.2 cm off (VF paper, Table 1), which these effects alone
+    do not reach: the rest is geometry error. :meth:`none` is the perfect hand, in
+    which the plant follows the kinematics' model exactly. Geometry error (a true
+    object or hand that differs from the controller's) is not a field: the plant takes
+    its own true :class:`~ihmkit.kinematics.VFGrasp` (an object 20 % larger than the
+    model's moves such a plan 3-9 mm off).
 
     Parameters
     ----------
@@ -39,10 +43,12 @@ class VFImperfections:
         Camera frame rate, Hz (default 30, REFERENCE.md sections 2 and 3).
     calibration_offsets : tuple of float
         ``(left, right)``: what each servo reads minus the finger's true angle, rad
-        (default +0.2 deg and -0.15 deg: the closure amplifies 0.1 deg of finger angle
-        into 1.6-4.7 mm of object position, REFERENCE.md section 1). The servos'
-        limits are the hand's finger limits shifted by the same offsets, so that they
-        stop the finger at its true limits.
+        (default +0.2 deg and -0.15 deg). The object moves by the angle times its
+        distance from the joint (about 0.35 mm at 10 cm for 0.2 deg), but the model,
+        told the readings, misplaces it by 1.6-4.7 mm per 0.1 deg (the closure
+        amplifies angle errors, REFERENCE.md section 1). The servos' limits are the
+        hand's finger limits shifted by the same offsets, so that they stop the finger
+        at its true limits.
     servo_max_speed : float
         The servos' speed limit, rad/s (default 4.8: the XM430-W350's no-load speed).
     servo_time_constant : float
@@ -51,13 +57,15 @@ class VFImperfections:
         How far the position-controlled finger's link sits from where its servo reads
         while the other finger pushes, rad (default 0.1 deg): the push of the
         current-mode finger (about 15 % of its current limit, REFERENCE.md section 1)
-        deflects the holding servo's gears and finger outward, unseen by its encoder.
-        0.1 deg is 1.6-4.7 mm of object position on the lab's hand.
+        deflects the holding servo's gears and finger outward, unseen by its encoder
+        (as for the offsets: 0.1 deg moves the object about 0.2 mm, and the model told
+        the reading misplaces it by 1.6-4.7 mm).
     slip_fraction : float
         Creep of the sticking contact: during a slide the object slips along the
         high-friction finger by this fraction of the slide, against it (the sliding
-        pad's friction drags it back), dimensionless (default 0.02: 2 mm per 10 cm;
-        the paper's planner ends 1.2 cm off after paths of about 25 cm, Table 1).
+        pad's friction drags it back), dimensionless (default 0.02: 2 mm per 10 cm of
+        slide; a physics model of the lab's hand saw below 0.04 mm, REFERENCE.md
+        section 1, the real hand's open-loop error says more, VF paper Table 1).
     slip_noise : float
         Random part of that slip: its standard deviation over a 1 cm slide, m (default
         0.2 mm); it grows with the square root of the slide (a random walk), so it does
