@@ -17,14 +17,14 @@ class VFImperfections:
 
     The defaults are the "default imperfections" of issue 8: what makes open-loop
     execution of a plan drift on the lab's hand, each at the magnitude its source
-    gives. Together they move a model-commanded plan of two to five actions about
-    1.5-2.5 mm off its end (``tests/sim/plants/test_vf.py`` prints the figures); the
-    paper's planner ended 1.2 cm off (VF paper, Table 1), which these effects alone
-    do not reach: the rest is geometry error. :meth:`none` is the perfect hand, in
+    gives. Together they move two model-commanded 2 cm slides 0.8-2.1 mm off their
+    end (``tests/sim/plants/test_vf.py`` prints the figures, each effect alone too);
+    the paper's planner ended 1.2 cm off (VF paper, Table 1), which these effects
+    alone do not reach: the rest is geometry error. :meth:`none` is the perfect hand, in
     which the plant follows the kinematics' model exactly. Geometry error (a true
     object or hand that differs from the controller's) is not a field: the plant takes
     its own true :class:`~ihmkit.kinematics.VFGrasp` (an object 20 % larger than the
-    model's moves such a plan 3-9 mm off).
+    model's moves one such slide 2.8 mm off).
 
     Parameters
     ----------

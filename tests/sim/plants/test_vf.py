@@ -787,3 +787,16 @@ def test_a_turn_driven_by_the_right_finger_ends_where_rotate_says():
     assert sum(t is not None for t in turned) > 10
     _same_state(plant.state, end, tol=1e-9)
     np.testing.assert_allclose(plant.finger_angles, SQUARE.finger_angles(end), atol=1e-9)
+
+
+def test_geometry_error_is_the_true_grasp():
+    """The plant follows its own true grasp: told a 20 % larger object, the model's
+    commands leave it millimetres off, and the true grasp's closure holds."""
+    true = VFGrasp(VFHand(), Polygon.square(0.024))
+    target = FingerSpaceState(0.09, 0.11, 0)
+    hand = _slide_hand(true, START)
+    _drive(hand, "left", SQUARE.finger_angles(target)[0], 2.0)
+    plant = hand.plant
+    np.testing.assert_allclose(plant.finger_angles, true.finger_angles(plant.state), atol=1e-12)
+    off = hand.true_pose.distance_to(SQUARE.pose(target))
+    assert 1e-3 < off < 1e-2
