@@ -15,19 +15,25 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from ihmkit._validation import check_scalar
-from ihmkit.errors import ConfigurationError, StaleFeedbackError
+from ihmkit.errors import ConfigurationError, GraspLostError, StaleFeedbackError
 from ihmkit.hw.fakes import FakeFrictionBoard, FakeGripper, FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.sim._clock import SimClock
-from ihmkit.sim._plant import ActuatorState, Plant
+from ihmkit.sim._plant import ActuatorState, ImposedMotion, Plant
 from ihmkit.sim.plants import RigidObjectPlant
 from ihmkit.state import Finger, FrictionMode, HandState, Pose2D
 
 __all__ = ["SimulatedHand"]
+
+_MODES = {
+    (m.left, m.right): m
+    for m in (FrictionMode.SLIDE_ON_RIGHT, FrictionMode.SLIDE_ON_LEFT, FrictionMode.ROTATE)
+}
 
 
 @dataclass(order=True)
@@ -59,6 +65,9 @@ class SimulatedHand:
         Longest integration step, s.
     pose_period : float or None
         Camera frame period, s (30 fps by default); None pushes a pose every substep.
+    pose_latency : float
+        Camera latency, s: a frame captured at ``t`` reaches the pose source at
+        ``t + pose_latency``, stamped with its capture time ``t`` (0: at once).
     """
 
     def __init__(
@@ -72,6 +81,7 @@ class SimulatedHand:
         pose_source: FakePoseSource | None = None,
         max_substep: float = 0.002,
         pose_period: float | None = 1.0 / 30.0,
+        pose_latency: float = 0.0,
     ) -> None:
         if not isinstance(bus, FakeServoBus):
             raise ConfigurationError(f"bus must be a FakeServoBus, got {bus!r}")
@@ -98,6 +108,13 @@ class SimulatedHand:
         self.pose_period = (
             None if pose_period is None else check_scalar("pose_period", pose_period, positive=True)
         )
+        self.pose_latency = check_scalar("pose_latency", pose_latency, nonnegative=True)
+        self._in_flight: deque[tuple[float, Pose2D, float]] = deque()
+        self.lost: GraspLostError | None = None
+        """The plant's :class:`~ihmkit.errors.GraspLostError` once it lost the object:
+        raised from the clock advance in which it happened; later advances run the
+        devices without the plant (and the camera sees nothing), so that a controller
+        can still stop the hand safely."""
         self._events: list[_Event] = []
         self._order = itertools.count()
         self._next_frame = self.clock()
@@ -134,8 +151,12 @@ class SimulatedHand:
             self.bus.step(h)
             if self.gripper is not None:
                 self.gripper.step(h)
-            if self.plant is not None:
-                self._step_plant(h, t)
+            if self.plant is not None and self.lost is None:
+                try:
+                    self._step_plant(h, t)
+                except GraspLostError as err:  # the object is gone; the devices go on
+                    self.lost = err
+                    failed = failed or err
             self._frame(t)
             while self._events and self._events[0].time <= t:
                 try:
@@ -148,35 +169,57 @@ class SimulatedHand:
     def _frame(self, t: float) -> None:
         if self.pose_source is None or self.plant is None:
             return
-        if self.pose_period is None:
-            self.pose_source.push(self.plant.object_pose, stamp=t)
+        if self.lost is not None:  # no object to see; frames in flight still arrive
+            self._deliver(t)
             return
-        if t + 1e-12 >= self._next_frame:
-            self.pose_source.push(self.plant.object_pose, stamp=t)
+        if self.pose_period is None:
+            self._capture(t)
+        elif t + 1e-12 >= self._next_frame:
+            self._capture(t)
             while self._next_frame <= t + 1e-12:
                 self._next_frame += self.pose_period
+        self._deliver(t)
+
+    def _deliver(self, t: float) -> None:
+        flight = self._in_flight
+        while flight and flight[0][0] <= t + 1e-12:
+            _, pose, stamp = flight.popleft()
+            self.pose_source.push(pose, stamp=stamp)
+
+    def _capture(self, t: float) -> None:
+        if self.pose_latency > 0.0:
+            self._in_flight.append((t + self.pose_latency, self.plant.object_pose, t))
+        else:
+            self.pose_source.push(self.plant.object_pose, stamp=t)
 
     def actuators(self, time: float | None = None) -> ActuatorState:
         """Ground-truth actuator state (what the plant sees), bypassing faults."""
-        states = {n: self.bus.true_state(n) for n in self.bus.motor_names}
+        pos, vel, cur, tor, mod = self.bus.true_actuators()
         friction = None
         if self.friction_board is not None:
             f = self.friction_board.true_friction()
-            friction = FrictionMode(f[Finger.LEFT], f[Finger.RIGHT])
+            key = (f[Finger.LEFT], f[Finger.RIGHT])
+            friction = _MODES.get(key) or FrictionMode(*key)
         return ActuatorState(
             time=self.clock() if time is None else time,
-            positions=MappingProxyType({n: s["position"] for n, s in states.items()}),
-            velocities=MappingProxyType({n: s["velocity"] for n, s in states.items()}),
-            currents=MappingProxyType({n: s["current"] for n, s in states.items()}),
-            torque=MappingProxyType({n: s["torque"] for n, s in states.items()}),
+            positions=MappingProxyType(pos),
+            velocities=MappingProxyType(vel),
+            currents=MappingProxyType(cur),
+            torque=MappingProxyType(tor),
             friction=friction,
             separation=None if self.gripper is None else self.gripper.true_separation,
+            modes=MappingProxyType(mod),
         )
 
     def _step_plant(self, dt: float, t: float) -> None:
         assert self.plant is not None
         imposed = self.plant.step(dt, self.actuators(t))
-        if imposed:
+        if isinstance(imposed, ImposedMotion):
+            if imposed.positions:
+                self.bus.set_present_positions(imposed.positions)
+            if imposed.velocities:
+                self.bus.set_present_velocities(imposed.velocities)
+        elif imposed:
             self.bus.set_present_positions(imposed)
 
     # ---- what a controller sees -----------------------------------------------------
@@ -241,13 +284,15 @@ class SimulatedHand:
         switch_delay: float = 0.5,
         left: FakeMotor | None = None,
         right: FakeMotor | None = None,
+        friction: FrictionMode | None = None,
         **kwargs,
     ) -> SimulatedHand:
         """A simulated VF hand: servos ``left`` (id 20) and ``right`` (id 21), a friction
         board and a camera pose source.
 
         Without a plant the object is a :class:`RigidObjectPlant` that sits between the
-        fingertips. ``kwargs`` go to the constructor.
+        fingertips. ``friction`` is the surfaces' initial mode (both high by default).
+        ``kwargs`` go to the constructor (``pose_period``, ``pose_latency``, ...).
         """
         clock = clock if clock is not None else SimClock()
         left = left or FakeMotor(
@@ -257,7 +302,10 @@ class SimulatedHand:
             "right", 21, position_limits=(0.0, math.pi), position=math.radians(70.0)
         )
         bus = FakeServoBus([left, right], seed=seed)
-        board = FakeFrictionBoard(clock.sleep, switch_delay=switch_delay)
+        initial = (
+            None if friction is None else {Finger.LEFT: friction.left, Finger.RIGHT: friction.right}
+        )
+        board = FakeFrictionBoard(clock.sleep, switch_delay=switch_delay, initial=initial)
         source = FakePoseSource(clock, noise=pose_noise, seed=seed)
         if plant is None:
             plant = RigidObjectPlant(_between_fingertips(left.name, right.name))
