@@ -15,6 +15,8 @@ _PROVIDERS = {
     "serial": ("pyserial", "hw"),
     "cv2": ("opencv-python-headless", "vision"),
     "matplotlib": ("matplotlib", "plot"),
+    "control": ("control", "control"),
+    "filterpy": ("filterpy", "filter"),
 }
 
 
