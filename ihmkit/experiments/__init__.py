@@ -9,9 +9,11 @@ real hand, unchanged. Sweeps run on any :class:`concurrent.futures.Executor`.
 ``task_seeds``         one independent seed per task from a study's seed
 ``summarize``          mean and std of metrics per group (the papers' tables)
 ``local_executor``     a process pool for ``--jobs N``
+``run_pivot_episode``  one gravity-pivoting episode (sliding mode or PI) on any hand
 =====================  ================================================================
 """
 
+from ihmkit.experiments._pivot_episode import PivotEpisode, run_pivot_episode
 from ihmkit.experiments._sweep import (
     SweepResult,
     local_executor,
@@ -20,4 +22,12 @@ from ihmkit.experiments._sweep import (
     task_seeds,
 )
 
-__all__ = ["SweepResult", "run_sweep", "task_seeds", "summarize", "local_executor"]
+__all__ = [
+    "SweepResult",
+    "run_sweep",
+    "task_seeds",
+    "summarize",
+    "local_executor",
+    "PivotEpisode",
+    "run_pivot_episode",
+]

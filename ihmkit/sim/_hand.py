@@ -42,8 +42,9 @@ class SimulatedHand:
 
     Parameters
     ----------
-    bus : FakeServoBus
-        The servos; built without a clock (the hand steps it).
+    bus : FakeServoBus or None
+        The servos; built without a clock (the hand steps it). None for a hand that is a
+        gripper alone (a gravity-pivoting gripper: then ``gripper`` is required).
     clock : SimClock, optional
         The simulated clock; a new one at 0 s by default.
     plant : Plant, optional
@@ -63,7 +64,7 @@ class SimulatedHand:
 
     def __init__(
         self,
-        bus: FakeServoBus,
+        bus: FakeServoBus | None,
         *,
         clock: SimClock | None = None,
         plant: Plant | None = None,
@@ -73,8 +74,10 @@ class SimulatedHand:
         max_substep: float = 0.002,
         pose_period: float | None = 1.0 / 30.0,
     ) -> None:
-        if not isinstance(bus, FakeServoBus):
-            raise ConfigurationError(f"bus must be a FakeServoBus, got {bus!r}")
+        if bus is not None and not isinstance(bus, FakeServoBus):
+            raise ConfigurationError(f"bus must be a FakeServoBus or None, got {bus!r}")
+        if bus is None and gripper is None:
+            raise ConfigurationError("a simulated hand needs servos (bus) or a gripper")
         for name, dev in (("bus", bus), ("gripper", gripper)):
             if dev is not None and dev.clock is not None:
                 raise ConfigurationError(
@@ -131,7 +134,8 @@ class SimulatedHand:
         failed: BaseException | None = None
         for _ in range(n):
             t += h
-            self.bus.step(h)
+            if self.bus is not None:
+                self.bus.step(h)
             if self.gripper is not None:
                 self.gripper.step(h)
             if self.plant is not None:
@@ -158,7 +162,8 @@ class SimulatedHand:
 
     def actuators(self, time: float | None = None) -> ActuatorState:
         """Ground-truth actuator state (what the plant sees), bypassing faults."""
-        states = {n: self.bus.true_state(n) for n in self.bus.motor_names}
+        bus = self.bus
+        states = {} if bus is None else {n: bus.true_state(n) for n in bus.motor_names}
         friction = None
         if self.friction_board is not None:
             f = self.friction_board.true_friction()
@@ -177,6 +182,10 @@ class SimulatedHand:
         assert self.plant is not None
         imposed = self.plant.step(dt, self.actuators(t))
         if imposed:
+            if self.bus is None:
+                raise ConfigurationError(
+                    "the plant imposed servo positions on a hand without servos"
+                )
             self.bus.set_present_positions(imposed)
 
     # ---- what a controller sees -----------------------------------------------------
@@ -184,6 +193,9 @@ class SimulatedHand:
         self, *, max_pose_age: float | None = None, require_pose: bool = True
     ) -> HandState:
         """Read the hand through its interfaces (faults apply) as a :class:`HandState`.
+
+        The servos come first, then the gripper's separation (m) and rate (m/s) as the
+        actuator named ``"gripper"`` when the hand has one.
 
         Parameters
         ----------
@@ -193,9 +205,12 @@ class SimulatedHand:
             When False a stale or missing pose gives ``object_pose=None`` instead of
             raising :class:`~ihmkit.errors.StaleFeedbackError`.
         """
-        names = self.bus.motor_names
-        positions = self.bus.read_positions(names)
-        velocities = self.bus.read_velocities(names)
+        names = () if self.bus is None else self.bus.motor_names
+        positions = {} if self.bus is None else self.bus.read_positions(names)
+        velocities = {} if self.bus is None else self.bus.read_velocities(names)
+        if self.gripper is not None:
+            positions["gripper"], velocities["gripper"] = self.gripper.read_separation()
+            names = (*names, "gripper")
         friction = None
         if self.friction_board is not None:
             f = self.friction_board.read_friction()

@@ -128,7 +128,7 @@ class AngleVelocityEstimator:
             )
         if not math.isfinite(angle):
             raise ConfigurationError(f"measured angle must be finite, got {angle!r}")
-        if stamp is None:
+        if stamp is None or time < stamp <= time + 1e-9:  # a clock's rounding
             stamp = time
         elif not (self._t_meas <= stamp <= time):
             raise ConfigurationError(
