@@ -10,10 +10,17 @@ real hand, unchanged. Sweeps run on any :class:`concurrent.futures.Executor`.
 ``summarize``          mean and std of metrics per group (the papers' tables)
 ``local_executor``     a process pool for ``--jobs N``
 ``run_pivot_episode``  one gravity-pivoting episode (sliding mode or PI) on any hand
+``pivot_tasks`` ...    the paper's three tools as sweep tasks, their runner, their plots
 =====================  ================================================================
 """
 
 from ihmkit.experiments._pivot_episode import PivotEpisode, run_pivot_episode
+from ihmkit.experiments._pivot_study import (
+    PAPER_FINAL_ERROR_DEG,
+    pivot_tasks,
+    plot_pivot_run,
+    run_pivot_task,
+)
 from ihmkit.experiments._sweep import (
     SweepResult,
     local_executor,
@@ -30,4 +37,8 @@ __all__ = [
     "local_executor",
     "PivotEpisode",
     "run_pivot_episode",
+    "PAPER_FINAL_ERROR_DEG",
+    "pivot_tasks",
+    "run_pivot_task",
+    "plot_pivot_run",
 ]

@@ -1,0 +1,39 @@
+"""``ihmkit experiment smc``: the paper's three tools, JSON and plots."""
+
+import json
+import math
+
+import pytest
+
+from ihmkit.cli import main
+
+FIELDS = {
+    "tool", "inertia_kg_m2", "mass_kg", "final_error_deg", "rms_error_deg", "max_error_deg",
+    "d_min_m", "d_max_m", "saturated_fraction", "dropped", "reason",
+}  # fmt: skip
+
+
+def test_smc_study_writes_the_documented_json_and_figures(tmp_path, capsys):
+    out = tmp_path / "smc.json"
+    rc = main(["experiment", "smc", "--seed", "3", "--json", str(out), "--plot", str(tmp_path)])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    runs = json.loads(out.read_text())["runs"]
+    assert [r["tool"] for r in runs] == ["tool1", "tool2", "tool3"]
+    for run in runs:
+        assert FIELDS <= set(run)
+        assert run["d_max_m"] - run["d_min_m"] == pytest.approx(0.0055)
+        assert run["reason"] in ("completed", "dropped")
+        assert math.isfinite(run["final_error_deg"])
+        assert (tmp_path / f"smc_{run['tool']}.png").stat().st_size > 10_000
+    assert runs[2]["mass_kg"] == pytest.approx(84.17e-3)
+    assert "tool3" in text and "paper" in text
+
+
+def test_smc_study_rejects_bad_options(capsys):
+    assert main(["experiment", "smc", "--window-mm", "-1"]) == 1
+    assert "window_mm must be > 0" in capsys.readouterr().err
+    assert main(["experiment", "smc", "--mass-scale", "0"]) == 1
+    assert "mass_scale" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["experiment", "smc", "--friction", "lugre"])
