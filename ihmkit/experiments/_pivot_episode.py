@@ -137,6 +137,7 @@ def run_pivot_episode(
     k_i: float = 0.02,
     rate_hz: float = 100.0,
     settle: float = 3.0,
+    duration: float | None = None,
     reference: ReferenceDesign | None = None,
     angle_std: float = 0.003,
     accel_std: float = 10.0,
@@ -170,6 +171,8 @@ def run_pivot_episode(
         Tick rate, Hz (faster than the camera: the estimator predicts between frames).
     settle : float
         Run time after the reference has ended, s.
+    duration : float, optional
+        Run time, s, instead of the reference's length plus ``settle``.
     reference : ReferenceDesign, optional
         The reference's trapezoid and filter.
     angle_std, accel_std, frame_period : float
@@ -263,7 +266,9 @@ def run_pivot_episode(
     design = reference or ReferenceDesign()
     span = abs(target - first.pose.theta)
     move = span / design.max_velocity + design.max_velocity / design.acceleration
-    duration = move + 10.0 / design.natural_frequency + settle
+    if duration is None:
+        duration = move + 10.0 / design.natural_frequency + settle
+    duration = check_scalar("duration", duration, positive=True)
     reason, message, dropped = "completed", "", False
     try:
         run_loop(

@@ -1,0 +1,173 @@
+"""Gravity pivoting: a parallel gripper lets a pinched tool turn under gravity to a target.
+
+The sliding-mode controller of the gravity-pivoting paper (Table II) opens and closes
+the gripper by fractions of a millimetre so that the tool follows the paper's reference
+to ``--target``; a JSON-lines run log is written and a summary printed. The same episode
+runs on a simulated hand (the default: one of the paper's tools on the stick-slip plant)
+or on a real gripper and camera (``--real``); only :func:`build_hand` differs.
+
+Usage::
+
+    python examples/gravity_pivot.py --tool tool2 --target 0 --log pivot.jsonl
+    python examples/gravity_pivot.py --real --board-port /dev/ihmkit-gripper \
+        --camera 0 --intrinsics camera.yaml --camera-to-hand camera_to_hand.json \
+        --marker-size 0.03 --marker-id 7 --d-min 0.0392 --d-max 0.0447 --target 0
+
+On the real hand the camera-to-hand transform must put the hand frame's x axis
+horizontal and its y axis up, in the plane the tool turns in, so that the marker's
+planar angle is the tool's angle from the horizontal (the paper's ``theta``). Measure
+``--d-min`` (a grip that holds the tool firmly) and ``--d-max`` (just before it would
+slip out) on your gripper and tool first: the paper's window is 5.5 mm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from ihmkit.experiments import run_pivot_episode
+from ihmkit.hw.interfaces import GripperBoard, PoseSource
+from ihmkit.hw.safety import RunLog, read_run_log
+from ihmkit.sim import PivotPlant, pivot_hand
+from ihmkit.sim.plants import paper_tool
+from ihmkit.smc import TABLE_II
+
+CONTACT = TABLE_II.contact_separation  # where Table II's fingertips stop pressing, m
+
+
+@dataclass
+class Hand:
+    """What the episode needs of a hand, real or simulated."""
+
+    gripper: GripperBoard
+    pose_source: PoseSource
+    clock: Callable[[], float]
+    sleep: Callable[[float], None]
+
+    def close(self) -> None:
+        for device in (self.pose_source, self.gripper):
+            device.close()
+
+
+def build_hand(args: argparse.Namespace) -> Hand:
+    """A simulated pivoting hand, or with ``--real`` the board and the camera."""
+    if not args.real:
+        plant = PivotPlant(
+            paper_tool(args.tool, mass_scale=args.mass_scale, friction=args.friction),
+            math.radians(args.start_deg),
+        )
+        sim = pivot_hand(plant, seed=args.seed, separation=args.d_min)
+        return Hand(sim.gripper, sim.pose_source, sim.clock, sim.clock.sleep)
+    import numpy as np
+
+    from ihmkit.hw import ArucoPoseSource, ArucoSetup, CameraIntrinsics, SerialBoard
+
+    opened = []
+    try:
+        opened.append(SerialBoard.open(args.board_port, separation_range=(args.d_min, args.d_max)))
+        camera_to_hand = np.eye(4)
+        if args.camera_to_hand:
+            with open(args.camera_to_hand, encoding="utf-8") as fh:
+                camera_to_hand = np.array(json.load(fh), dtype=float)
+        setup = ArucoSetup(
+            CameraIntrinsics.from_opencv_file(args.intrinsics),
+            args.marker_size,
+            {args.marker_id: np.eye(4)},
+            camera_to_hand=camera_to_hand,
+        )
+        camera = ArucoPoseSource.open(args.camera, setup)
+        opened.append(camera)
+        camera.start()
+    except BaseException:
+        for device in reversed(opened):
+            device.close()
+        raise
+    board, camera = opened
+    return Hand(board, camera, time.monotonic, time.sleep)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--target", type=float, default=0.0, help="target angle, deg (0)")
+    parser.add_argument("--controller", choices=("smc", "pi"), default="smc")
+    parser.add_argument("--d-min", type=float, default=CONTACT - 0.006, help="window, m")
+    parser.add_argument("--d-max", type=float, default=CONTACT - 0.0005, help="window, m")
+    parser.add_argument("--duration", type=float, help="run length, s (default: reference + 3 s)")
+    parser.add_argument("--max-pose-age", type=float, default=0.25, help="s (default 0.25)")
+    parser.add_argument("--log", default="gravity_pivot.jsonl", help="run log (JSON lines)")
+    sim = parser.add_argument_group("simulated hand (the default)")
+    sim.add_argument("--tool", choices=("tool1", "tool2", "tool3"), default="tool1")
+    sim.add_argument("--mass-scale", type=float, default=1.0)
+    sim.add_argument("--friction", choices=("stribeck", "coulomb"), default="stribeck")
+    sim.add_argument("--start-deg", type=float, default=45.0, help="initial angle, deg")
+    sim.add_argument("--seed", type=int, default=0, help="camera noise seed")
+    real = parser.add_argument_group("real hand (with --real)")
+    real.add_argument("--real", action="store_true", help="run on the hardware below")
+    real.add_argument("--board-port", help="the gripper board, e.g. /dev/ihmkit-gripper")
+    real.add_argument("--camera", help="camera index (0) or device/video path")
+    real.add_argument("--intrinsics", help="OpenCV camera calibration file")
+    real.add_argument("--camera-to-hand", help="JSON 4x4 camera-to-hand transform")
+    real.add_argument("--marker-size", type=float, default=0.03, help="m (default 0.03)")
+    real.add_argument("--marker-id", type=int, default=7)
+    args = parser.parse_args(argv)
+    if args.real:
+        missing = [o for o in ("board_port", "camera", "intrinsics") if not getattr(args, o)]
+        if missing:
+            parser.error("--real needs " + ", ".join("--" + o.replace("_", "-") for o in missing))
+        if args.camera.isdigit():
+            args.camera = int(args.camera)
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    hand = build_hand(args)
+    wall0 = time.perf_counter()
+    try:
+        with RunLog(args.log, clock=hand.clock) as log:
+            log.event("config", **{k: v for k, v in vars(args).items() if k != "camera"})
+            episode = run_pivot_episode(
+                hand,
+                math.radians(args.target),
+                controller=args.controller,
+                d_min=args.d_min,
+                d_max=args.d_max,
+                duration=args.duration,
+                max_pose_age=args.max_pose_age,
+                log=log,
+            )
+            log.event("episode", reason=episode.reason, dropped=episode.dropped,
+                      message=episode.message, **episode.errors_deg())  # fmt: skip
+    finally:
+        hand.close()
+    wall = time.perf_counter() - wall0
+    records = read_run_log(args.log)
+    errors = episode.errors_deg()
+    traj = episode.trajectory
+    print(f"run log      {args.log} ({len(records)} records)")
+    print(f"outcome      {episode.reason}{' - ' + episode.message if episode.message else ''}")
+    if traj["t"]:
+        print(f"ticks        {episode.ticks} in {traj['t'][-1]:.2f} s ({wall:.2f} s of wall time)")
+        print(
+            f"angle        {math.degrees(traj['theta'][0]):.1f} -> "
+            f"{math.degrees(traj['theta'][-1]):.1f} deg (target {args.target:.1f} deg)"
+        )
+        print(
+            "errors       final {final_error_deg:.2f}, rms {rms_error_deg:.2f}, "
+            "max {max_error_deg:.2f} deg".format(**errors)
+        )
+        print(
+            f"separation   {1e3 * traj['separation'][-1]:.2f} mm, window "
+            f"[{1e3 * episode.d_min:.2f}, {1e3 * episode.d_max:.2f}] mm, "
+            f"saturated {100 * episode.saturated_fraction:.0f} % of ticks"
+        )
+    return 0 if episode.reason == "completed" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
