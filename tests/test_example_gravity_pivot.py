@@ -42,9 +42,7 @@ def test_gravity_pivot_on_emulated_hardware(tmp_path, monkeypatch, capsys):
 
     from ihmkit.hw import BoardEmulator
 
-    from .hw.test_camera import CAMERA_TO_HAND, HEIGHT, INTRINSICS, MARKER, WIDTH, render
-
-    from .hw.test_camera import rot_z
+    from .hw.test_camera import CAMERA_TO_HAND, HEIGHT, INTRINSICS, MARKER, WIDTH, render, rot_z
 
     hand_to_object = np.eye(4)
     hand_to_object[:3, :3] = rot_z(math.radians(60.0))  # marker 7 sits turned on the tool
