@@ -11,7 +11,7 @@ from ihmkit.sim._camera import LatentPoseSource
 from ihmkit.sim._clock import SimClock
 from ihmkit.sim._hand import SimulatedHand
 from ihmkit.sim._plant import Plant
-from ihmkit.sim.plants._pivot import PivotPlant, paper_tool
+from ihmkit.sim.plants import PivotPlant, paper_tool
 
 __all__ = ["pivot_hand"]
 
