@@ -167,3 +167,24 @@ def test_bad_input_is_rejected():
         run_pivot_episode(hand, math.nan)
     with pytest.raises(ConfigurationError, match="gripper"):
         run_pivot_episode(object(), 0.0)
+
+
+def test_boundary_layer_with_table_ii_gains_is_left_only_while_the_gripper_opens():
+    """k_s = 600, k_v = 4 (Table II): the slow gripper loop lets s out of the layer at the
+    start; once back (within about a second) it stays and the error bound holds."""
+    lam, phi = 3.0, 0.2
+    hand, plant, truth = exact_hand()
+    ep = run_pivot_episode(hand, 0.0, d_min=CONTACT - 0.0057, d_max=CONTACT - 0.0002,
+                           lam=lam, phi=phi)  # fmt: skip
+    assert ep.reason == "completed"
+    times = np.array([x[0] for x in truth])
+    t = np.array(ep.trajectory["t"]) + ep.start
+    idx = np.searchsorted(times, t + 1e-9) - 1
+    e = np.array([truth[i][1] for i in idx]) - np.array(ep.trajectory["theta_d"])
+    s = np.array([truth[i][2] for i in idx]) - np.array(ep.trajectory["omega_d"]) + lam * e
+    outside = np.flatnonzero(np.abs(s) > phi)
+    back = outside[-1] + 1
+    assert t[back] - ep.start < 1.5
+    dt = t[back:] - t[back]
+    bound = abs(e[back]) * np.exp(-lam * dt) + phi / lam * (1.0 - np.exp(-lam * dt))
+    assert np.all(np.abs(e[back:]) <= bound + 1e-3)
