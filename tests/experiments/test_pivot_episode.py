@@ -188,3 +188,16 @@ def test_boundary_layer_with_table_ii_gains_is_left_only_while_the_gripper_opens
     dt = t[back:] - t[back]
     bound = abs(e[back]) * np.exp(-lam * dt) + phi / lam * (1.0 - np.exp(-lam * dt))
     assert np.all(np.abs(e[back:]) <= bound + 1e-3)
+
+
+def test_halving_the_plant_step_leaves_the_closed_loop_tracking_unchanged():
+    """RMS and maximum tracking errors do not move with the step; the final error, set by
+    the last stick-slip jump, is as sensitive to it as to the camera's noise (reported)."""
+    out = []
+    for step in (2e-4, 1e-4):
+        plant = PivotPlant(paper_tool("tool2", step=step), math.radians(45.0))
+        ep = run_pivot_episode(pivot_hand(plant, seed=1, separation=CONTACT - 0.006), 0.0)
+        assert ep.reason == "completed"
+        out.append(ep)
+    assert out[0].rms_error == pytest.approx(out[1].rms_error, abs=math.radians(0.25))
+    assert out[0].max_error == pytest.approx(out[1].max_error, abs=math.radians(0.5))
