@@ -46,6 +46,8 @@ def test_sliding_mode_tick(benchmark):
 
     cmd = benchmark.pedantic(ctl.tick, setup=setup, rounds=ROUNDS, iterations=1)
     assert PARAMS.d_min <= cmd.separation <= PARAMS.d_max
+    for state in feed:  # what --benchmark-disable left untimed
+        cmd = ctl.tick(*state)
     assert cmd.omega == pytest.approx(-0.2, abs=0.05)  # the estimator follows the fall
 
 
