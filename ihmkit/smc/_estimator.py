@@ -8,8 +8,9 @@ camera.
 The gain is the filter's steady-state gain for the camera's frame period, computed
 once with filterpy's :class:`~filterpy.kalman.KalmanFilter` (the ``filter`` extra) by
 running its predict/update recursion to convergence. Each tick then costs a handful of
-float operations (a filterpy object per tick costs tens of microseconds, the whole
-budget of a tick): with a fixed frame period the steady-state filter *is* the Kalman
+float operations (filterpy's ``predict`` + ``update``, as the object's methods or as the
+pure functions, cost about 18-22 us on the development machine: the whole 20 us budget
+of a tick): with a fixed frame period the steady-state filter *is* the Kalman
 filter once its covariance has converged (about a second of frames), and the tool
 starts at rest in the grasp, where the initial state ``[theta_0, 0]`` is exact.
 """

@@ -36,7 +36,11 @@ change sign ends the slide at zero velocity (the stop located inside the step, t
 advanced by the triangle up to it) and sticks. Explicit Euler on ``sgn(thetadot)`` would
 instead chatter about zero velocity with an amplitude set by the step. 0.2 ms resolves
 the fastest dynamics here: the Stribeck drop crossed at a few hundred rad/s^2 and the
-finger lag; the results do not change when it is halved (see the tests).
+finger lag. Halving it changes an open-loop stick-slip motion by less than 0.2 deg, and a
+closed-loop episode's RMS and maximum tracking errors by less than 0.25 and 0.5 deg (see
+the tests); the final error, set by where the last stick-slip jump ends, moves by up to a
+degree, as much as it moves with the camera noise's seed: it is a chaotic quantity, not a
+numerical artefact.
 """
 
 from __future__ import annotations
