@@ -94,7 +94,12 @@ def _fmt(value) -> str:
 def _line(run: dict) -> str:
     if run.get("reason") == "error":
         return f"{run.get('tool', '?'):6} error: {run['error']['type']}: {run['error']['message']}"
-    outcome = "DROPPED" if run["dropped"] else run["reason"]
+    if run["dropped"]:
+        outcome = "DROPPED"
+    elif run["reason"] == "completed":
+        outcome = "reached" if run["reached"] else "completed, not within 1 deg"
+    else:
+        outcome = run["reason"]
     return (
         f"{run['tool']:6} {_fmt(run['final_error_deg']):>7} {_fmt(run['rms_error_deg']):>7} "
         f"{_fmt(run['max_error_deg']):>7} {run['paper_final_error_deg']:>6.1f} "

@@ -9,7 +9,7 @@ from ihmkit.cli import main
 
 FIELDS = {
     "tool", "inertia_kg_m2", "mass_kg", "final_error_deg", "rms_error_deg", "max_error_deg",
-    "d_min_m", "d_max_m", "saturated_fraction", "dropped", "reason",
+    "d_min_m", "d_max_m", "saturated_fraction", "dropped", "reached", "reason",
 }  # fmt: skip
 
 
@@ -25,6 +25,7 @@ def test_smc_study_writes_the_documented_json_and_figures(tmp_path, capsys):
         assert run["d_max_m"] - run["d_min_m"] == pytest.approx(0.0055)
         assert run["reason"] in ("completed", "dropped")
         assert math.isfinite(run["final_error_deg"])
+        assert run["reached"] == (not run["dropped"] and run["final_error_deg"] <= 1.0)
         assert (tmp_path / f"smc_{run['tool']}.png").stat().st_size > 10_000
     assert runs[2]["mass_kg"] == pytest.approx(84.17e-3)
     assert "tool3" in text and "paper" in text

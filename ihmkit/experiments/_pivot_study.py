@@ -22,6 +22,7 @@ __all__ = ["PAPER_FINAL_ERROR_DEG", "pivot_tasks", "run_pivot_task", "plot_pivot
 PAPER_FINAL_ERROR_DEG = {"tool1": 0.5, "tool2": 1.0, "tool3": 0.5}
 """The paper's reported final errors (Sec. V; experiment 3 with the narrowed window)."""
 
+REACH_TOLERANCE_DEG = 1.0  # "reached": within the paper's worst final error, not dropped
 START_DEG = 45.0  # the tool's start, deg above the horizontal (the paper gives none)
 D_MIN_BELOW_CONTACT = 0.006  # m: d_min sits 6 mm inside Table II's zero-force separation
 
@@ -72,7 +73,11 @@ def pivot_tasks(
 
 
 def run_pivot_task(task: dict[str, Any]) -> dict[str, Any]:
-    """Run one task on a simulated pivoting hand; the record of the CLI's JSON."""
+    """Run one task on a simulated pivoting hand; the record of the CLI's JSON.
+
+    ``reached`` is True when the tool ended within 1 deg of the target (the paper's
+    worst final error) without dropping; ``reason`` says how the run ended.
+    """
     from ihmkit.sim import PivotPlant, pivot_hand
     from ihmkit.sim.plants import paper_tool
 
@@ -96,6 +101,11 @@ def run_pivot_task(task: dict[str, Any]) -> dict[str, Any]:
         "d_max_m": episode.d_max,
         "saturated_fraction": episode.saturated_fraction,
         "dropped": episode.dropped,
+        "reached": (
+            not episode.dropped
+            and episode.final_error is not None
+            and math.degrees(episode.final_error) <= REACH_TOLERANCE_DEG
+        ),
         "reason": episode.reason,
         "message": episode.message,
         "paper_final_error_deg": PAPER_FINAL_ERROR_DEG[task["tool"]],
