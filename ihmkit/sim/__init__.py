@@ -5,6 +5,8 @@
 * :class:`Plant` - the seam to an object's physics: ``step(dt, actuators)`` updates the
   object from the true actuator state (:class:`ActuatorState`). Plants live in
   :mod:`ihmkit.sim.plants`; a physics engine's plant implements the same protocol.
+* :func:`pivot_hand` - a gripper-only hand with a latent 30 fps camera
+  (:class:`LatentPoseSource`) and a :class:`~ihmkit.sim.plants.PivotPlant`.
 * :class:`SimulatedHand` - the fakes of :mod:`ihmkit.hw.fakes`, a plant and a
   :class:`SimClock` stepped together, so that a controller handed its devices cannot
   tell it from hardware.
@@ -13,11 +15,19 @@
   and the whole simulated VF hand around it in one call.
 """
 
+from ihmkit.sim._camera import LatentPoseSource
 from ihmkit.sim._clock import SimClock
 from ihmkit.sim._hand import SimulatedHand
+from ihmkit.sim._pivot_hand import pivot_hand
 from ihmkit.sim._plant import ActuatorState, ImposedMotion, Plant
 from ihmkit.sim._vf_hand import vf_sim_hand
-from ihmkit.sim.plants import RigidObjectPlant, VFImperfections, VFPlant
+from ihmkit.sim.plants import (
+    PivotPlant,
+    PivotPlantParams,
+    RigidObjectPlant,
+    VFImperfections,
+    VFPlant,
+)
 
 __all__ = [
     "SimClock",
@@ -29,4 +39,8 @@ __all__ = [
     "VFImperfections",
     "VFPlant",
     "vf_sim_hand",
+    "PivotPlant",
+    "PivotPlantParams",
+    "LatentPoseSource",
+    "pivot_hand",
 ]

@@ -48,8 +48,9 @@ class SimulatedHand:
 
     Parameters
     ----------
-    bus : FakeServoBus
-        The servos; built without a clock (the hand steps it).
+    bus : FakeServoBus or None
+        The servos; built without a clock (the hand steps it). None for a hand that is a
+        gripper alone (a gravity-pivoting gripper: then ``gripper`` is required).
     clock : SimClock, optional
         The simulated clock; a new one at 0 s by default.
     plant : Plant, optional
@@ -72,7 +73,7 @@ class SimulatedHand:
 
     def __init__(
         self,
-        bus: FakeServoBus,
+        bus: FakeServoBus | None,
         *,
         clock: SimClock | None = None,
         plant: Plant | None = None,
@@ -83,8 +84,10 @@ class SimulatedHand:
         pose_period: float | None = 1.0 / 30.0,
         pose_latency: float = 0.0,
     ) -> None:
-        if not isinstance(bus, FakeServoBus):
-            raise ConfigurationError(f"bus must be a FakeServoBus, got {bus!r}")
+        if bus is not None and not isinstance(bus, FakeServoBus):
+            raise ConfigurationError(f"bus must be a FakeServoBus or None, got {bus!r}")
+        if bus is None and gripper is None:
+            raise ConfigurationError("a simulated hand needs servos (bus) or a gripper")
         for name, dev in (("bus", bus), ("gripper", gripper)):
             if dev is not None and dev.clock is not None:
                 raise ConfigurationError(
@@ -148,7 +151,8 @@ class SimulatedHand:
         failed: BaseException | None = None
         for _ in range(n):
             t += h
-            self.bus.step(h)
+            if self.bus is not None:
+                self.bus.step(h)
             if self.gripper is not None:
                 self.gripper.step(h)
             if self.plant is not None and self.lost is None:
@@ -194,7 +198,10 @@ class SimulatedHand:
 
     def actuators(self, time: float | None = None) -> ActuatorState:
         """Ground-truth actuator state (what the plant sees), bypassing faults."""
-        pos, vel, cur, tor, mod = self.bus.true_actuators()
+        if self.bus is None:
+            pos, vel, cur, tor, mod = {}, {}, {}, {}, {}
+        else:
+            pos, vel, cur, tor, mod = self.bus.true_actuators()
         friction = None
         if self.friction_board is not None:
             f = self.friction_board.true_friction()
@@ -214,12 +221,18 @@ class SimulatedHand:
     def _step_plant(self, dt: float, t: float) -> None:
         assert self.plant is not None
         imposed = self.plant.step(dt, self.actuators(t))
+        if not imposed or (
+            isinstance(imposed, ImposedMotion) and not (imposed.positions or imposed.velocities)
+        ):
+            return
+        if self.bus is None:
+            raise ConfigurationError("the plant imposed servo motion on a hand without servos")
         if isinstance(imposed, ImposedMotion):
             if imposed.positions:
                 self.bus.set_present_positions(imposed.positions)
             if imposed.velocities:
                 self.bus.set_present_velocities(imposed.velocities)
-        elif imposed:
+        else:
             self.bus.set_present_positions(imposed)
 
     # ---- what a controller sees -----------------------------------------------------
@@ -227,6 +240,9 @@ class SimulatedHand:
         self, *, max_pose_age: float | None = None, require_pose: bool = True
     ) -> HandState:
         """Read the hand through its interfaces (faults apply) as a :class:`HandState`.
+
+        The servos come first, then the gripper's separation (m) and rate (m/s) as the
+        actuator named ``"gripper"`` when the hand has one.
 
         Parameters
         ----------
@@ -236,9 +252,12 @@ class SimulatedHand:
             When False a stale or missing pose gives ``object_pose=None`` instead of
             raising :class:`~ihmkit.errors.StaleFeedbackError`.
         """
-        names = self.bus.motor_names
-        positions = self.bus.read_positions(names)
-        velocities = self.bus.read_velocities(names)
+        names = () if self.bus is None else self.bus.motor_names
+        positions = {} if self.bus is None else self.bus.read_positions(names)
+        velocities = {} if self.bus is None else self.bus.read_velocities(names)
+        if self.gripper is not None:
+            positions["gripper"], velocities["gripper"] = self.gripper.read_separation()
+            names = (*names, "gripper")
         friction = None
         if self.friction_board is not None:
             f = self.friction_board.read_friction()

@@ -4,11 +4,20 @@
 ``RigidObjectPlant``   an object rigidly tied to the actuators (tests, smoke runs)
 ``VFPlant``            a polygon in a variable-friction hand: slides, turns, contacts
                        imposed on the fingers, the imperfections of ``VFImperfections``
+``PivotPlant``         a pinched tool turning under gravity with stick-slip friction
 =====================  ================================================================
 """
 
+from ihmkit.sim.plants._pivot import PivotPlant, PivotPlantParams, paper_tool
 from ihmkit.sim.plants._rigid import RigidObjectPlant
 from ihmkit.sim.plants._vf import VFPlant
 from ihmkit.sim.plants._vf_imperfections import VFImperfections
 
-__all__ = ["RigidObjectPlant", "VFImperfections", "VFPlant"]
+__all__ = [
+    "RigidObjectPlant",
+    "VFImperfections",
+    "VFPlant",
+    "PivotPlant",
+    "PivotPlantParams",
+    "paper_tool",
+]
