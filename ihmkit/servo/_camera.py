@@ -151,11 +151,12 @@ class PinholeCamera:
         return m <= u <= self.width - 1 - m and m <= v <= self.height - 1 - m
 
 
-PAPER_CAMERA = PinholeCamera()
+PAPER_CAMERA = PinholeCamera(origin_x=0.01778, origin_y=0.075)
 """The paper's camera: 640x480 px, 18.5 cm above the object (Sec. IV); a 600 px focal
 length (about 56 deg horizontal field of view, a common USB camera: the paper gives none),
-so one pixel is about 0.31 mm on the object plane. Centred over the hand frame's origin;
-build your own with the hand's origin under the camera (``origin_x``, ``origin_y``)."""
+so one pixel is about 0.31 mm on the object plane. Its optical centre is over the T42's
+pinch workspace: on the symmetry axis between the proximal joints (35.56 mm apart,
+the left one at the hand frame's origin) and 75 mm out from the palm; u along +x."""
 
 
 def feature_error(features, desired) -> np.ndarray:

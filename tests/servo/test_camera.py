@@ -24,9 +24,9 @@ def numeric_jacobian(camera, pose, h=1e-7):
 def test_paper_camera():
     assert (PAPER_CAMERA.width, PAPER_CAMERA.height, PAPER_CAMERA.distance) == (640, 480, 0.185)
     # the hand's origin under the optical centre is the principal point
-    np.testing.assert_allclose(PAPER_CAMERA.features(Pose2D(0, 0, 0)), [320, 240, 0])
+    np.testing.assert_allclose(PAPER_CAMERA.features(Pose2D(0.01778, 0.075, 0)), [320, 240, 0])
     # +x right, +y towards the top of the image (away from the palm), theta turns clockwise
-    u, v, a = PAPER_CAMERA.features(Pose2D(0.01, 0.02, 0.3))
+    u, v, a = PAPER_CAMERA.features(Pose2D(0.01778 + 0.01, 0.075 + 0.02, 0.3))
     assert u == pytest.approx(320 + 600 * 0.01 / 0.185)
     assert v == pytest.approx(240 - 600 * 0.02 / 0.185)
     assert a == pytest.approx(-0.3)

@@ -51,6 +51,10 @@ class FakeMotor:
         packet has reached it for this long, so a dead host or an unplugged adapter
         stops the motor. The next write that reaches it re-arms it (a simplification
         of the real reset by writing 0). None: no watchdog.
+    modes : tuple of OperatingMode, optional
+        The modes the servo has (None: all). The servo starts in the first one, other
+        modes are refused, and goal currents are refused without a current mode (an
+        RX servo on Protocol 1.0: ``(OperatingMode.POSITION,)``).
     """
 
     name: str
@@ -62,6 +66,7 @@ class FakeMotor:
     time_constant: float = 0.05
     position: float = 0.0
     bus_watchdog: float | None = None
+    modes: tuple[OperatingMode, ...] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -79,6 +84,13 @@ class FakeMotor:
         if self.bus_watchdog is not None:
             value = check_scalar("FakeMotor.bus_watchdog", self.bus_watchdog, positive=True)
             object.__setattr__(self, "bus_watchdog", value)
+        if self.modes is not None:
+            modes = tuple(self.modes)
+            if not modes or not all(isinstance(m, OperatingMode) for m in modes):
+                raise ConfigurationError(
+                    f"motor {self.name!r}: modes must be OperatingMode members, got {self.modes!r}"
+                )
+            object.__setattr__(self, "modes", modes)
         if not self.min_position < self.max_position:
             raise ConfigurationError(
                 f"motor {self.name!r}: min_position must be < max_position, "
@@ -116,7 +128,7 @@ class _Servo:
         self.goal_position = cfg.position
         self.goal_velocity = 0.0
         self.goal_current = cfg.max_current
-        self.mode = OperatingMode.CURRENT_BASED_POSITION
+        self.mode = OperatingMode.CURRENT_BASED_POSITION if cfg.modes is None else cfg.modes[0]
         self.torque = False
         self.error_code = 0
         self.since_contact = 0.0
@@ -315,6 +327,14 @@ class FakeServoBus(_Clocked):
         checked = self._checked_goals(
             goals, "goal current", lambda c: (-c.max_current, c.max_current)
         )
+        current_modes = (OperatingMode.CURRENT, OperatingMode.CURRENT_BASED_POSITION)
+        none = [
+            n
+            for n in checked
+            if (m := self._servos[n].cfg.modes) is not None and not set(m) & set(current_modes)
+        ]
+        if none:  # as an RX servo: no current control
+            raise ConfigurationError(f"motors without current control: {', '.join(none)}")
         self._begin("write_goal_currents", "write", tuple(checked))
         for n, v in checked.items():
             self._servos[n].goal_current = v
@@ -324,8 +344,13 @@ class FakeServoBus(_Clocked):
         (name,) = self._select([name])
         if not isinstance(mode, OperatingMode):
             raise ConfigurationError(f"mode must be an OperatingMode, got {mode!r}")
-        self._begin("set_operating_mode", "write", (name,))
         servo = self._servos[name]
+        if servo.cfg.modes is not None and mode not in servo.cfg.modes:
+            have = ", ".join(m.value for m in servo.cfg.modes)
+            raise ConfigurationError(
+                f"motor {name!r} (id {servo.cfg.id}) has no {mode.value} mode; it has {have}"
+            )
+        self._begin("set_operating_mode", "write", (name,))
         if mode is not servo.mode and mode in _POSITION_MODES:
             servo.goal_position = servo.position  # a real mode switch resets the goal
         servo.mode = mode
