@@ -9,6 +9,7 @@ real hand, unchanged. Sweeps run on any :class:`concurrent.futures.Executor`.
 ``task_seeds``         one independent seed per task from a study's seed
 ``summarize``          mean and std of metrics per group (the papers' tables)
 ``local_executor``     a process pool for ``--jobs N``
+``run_t42_episode``    one T42 visual-servoing episode (regulation or tracking)
 =====================  ================================================================
 """
 
@@ -20,4 +21,28 @@ from ihmkit.experiments._sweep import (
     task_seeds,
 )
 
-__all__ = ["SweepResult", "run_sweep", "task_seeds", "summarize", "local_executor"]
+# T42 (t42)
+from ihmkit.experiments._t42_control import T42Controller, T42ControlOptions
+from ihmkit.experiments._t42_episode import (
+    SetPointResult,
+    T42EpisodeResult,
+    TrackingReference,
+    probe_pmp_gains,
+    run_t42_episode,
+)
+
+__all__ = [
+    "SweepResult",
+    "run_sweep",
+    "task_seeds",
+    "summarize",
+    "local_executor",
+    # T42 (t42)
+    "run_t42_episode",
+    "probe_pmp_gains",
+    "TrackingReference",
+    "T42EpisodeResult",
+    "SetPointResult",
+    "T42ControlOptions",
+    "T42Controller",
+]

@@ -140,9 +140,10 @@ class PinholeCamera:
 
         Maps ``(udot, vdot, alphadot)`` (px/s, px/s, rad/s) to the object's hand-frame
         velocity ``(V_x, V_y, V_theta)`` (m/s, m/s, rad/s). ``J_int`` is square and
-        invertible here, so its pseudo-inverse is its inverse.
+        invertible here (diagonal), so its pseudo-inverse is its inverse.
         """
-        return self.camera_to_hand() @ np.linalg.pinv(self.interaction_matrix(features))
+        j_int = self.interaction_matrix(features)
+        return self.camera_to_hand() @ np.diag(1.0 / np.diag(j_int))
 
     def in_image(self, features, margin_px: float = 0.0) -> bool:
         """Whether the feature point ``(u, v)`` lies in the image, ``margin_px`` inside."""

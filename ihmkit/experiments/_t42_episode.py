@@ -1,0 +1,535 @@
+"""One T42 visual-servoing episode: probe the PMP gains, then regulate or track.
+
+:func:`run_t42_episode` runs the T42 paper's experiments on any hand given as its
+devices - a servo bus with two position-mode servos, a pose source, a clock and a
+sleep - simulated (:func:`ihmkit.sim.t42_hand`, or a :class:`~ihmkit.sim.SimulatedHand`
+around any plant) or real (two RX servos through :class:`~ihmkit.hw.DynamixelBus`, a
+camera). It measures; it never reads a plant. It ends safely: on a lost grasp (seen in
+the image, or reported by the hand) it opens the fingers and releases the servos; on
+stale feedback, a hardware fault, a timeout or at the end it holds the last goals.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ihmkit.errors import (
+    CommunicationError,
+    ConfigurationError,
+    GraspLostError,
+    HardwareFault,
+    StaleFeedbackError,
+)
+from ihmkit.experiments._t42_control import T42Controller, T42ControlOptions
+from ihmkit.hw.interfaces import OperatingMode
+from ihmkit.hw.loop import run_loop
+from ihmkit.hw.safety import EndPolicy, Watchdog, apply_end_policy
+from ihmkit.servo import PAPER_CAMERA, PinholeCamera, PMPGains, Projection, estimate_pmp_gains
+
+__all__ = [
+    "TrackingReference",
+    "SetPointResult",
+    "T42EpisodeResult",
+    "run_t42_episode",
+    "probe_pmp_gains",
+]
+
+_CONTROL_FIELDS = set(T42ControlOptions.__dataclass_fields__)
+
+
+@dataclass(frozen=True, slots=True)
+class TrackingReference:
+    """A periodic image reference of Sec. IV.B (Fig. 6c).
+
+    ``line``: ``u = u_c + A sin(2 pi f t)``, ``v = v_c``. ``circle``: ``u = u_c + A sin(2 pi
+    f t)``, ``v = v_c + A sin(2 pi f t + pi / 2)`` (90 deg apart; it starts at the bottom,
+    towards the palm).
+    The object is first brought to the reference's start; errors are taken after
+    ``settle_cycles`` periods.
+
+    Parameters
+    ----------
+    kind : str
+        ``"line"`` or ``"circle"``.
+    centre_px : tuple of float
+        ``(u_c, v_c)``, px.
+    amplitude_px : float
+        ``A``, px (the paper: 60 for the line, 20 for the circle).
+    frequency_hz : float
+        ``f`` (the paper: 0.25 Hz).
+    cycles, settle_cycles : int
+        Periods measured, and periods run before measuring.
+    """
+
+    kind: str
+    centre_px: tuple[float, float]
+    amplitude_px: float
+    frequency_hz: float = 0.25
+    cycles: int = 2
+    settle_cycles: int = 1
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("line", "circle"):
+            raise ConfigurationError(f"kind must be 'line' or 'circle', got {self.kind!r}")
+        if not (self.amplitude_px > 0 and self.frequency_hz > 0):
+            raise ConfigurationError("amplitude_px and frequency_hz must be > 0")
+        if self.cycles < 1 or self.settle_cycles < 0:
+            raise ConfigurationError("cycles must be >= 1 and settle_cycles >= 0")
+
+    @property
+    def duration(self) -> float:
+        """Length of the tracking, s."""
+        return (self.cycles + self.settle_cycles) / self.frequency_hz
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Desired features ``(u, v, 0)`` and their rate at ``t`` s into the tracking."""
+        w = 2.0 * math.pi * self.frequency_hz
+        a = self.amplitude_px
+        uc, vc = self.centre_px
+        s = np.array([uc + a * math.sin(w * t), vc, 0.0])
+        r = np.array([a * w * math.cos(w * t), 0.0, 0.0])
+        if self.kind == "circle":
+            s[1] = vc + a * math.sin(w * t + 0.5 * math.pi)
+            r[1] = a * w * math.cos(w * t + 0.5 * math.pi)
+        return s, r
+
+
+@dataclass(frozen=True, slots=True)
+class SetPointResult:
+    """One set point of a regulation episode."""
+
+    index: int
+    target: tuple[float, float]
+    reached: bool
+    time_s: float
+    travel_px: float
+
+
+@dataclass(frozen=True, slots=True)
+class T42EpisodeResult:
+    """What a T42 episode did.
+
+    ``reached_all``: every set point accepted (regulation) or the whole reference run
+    (tracking). ``time_s`` and ``travel_px``: regulation time from the first set point to
+    the last acceptance (or the end) and the object's image travel over it (along the
+    measured trajectory at 2 Hz, means of 15 frames, so camera noise adds little).
+    ``reason``: ``"reached_all"``, ``"tracked"``, ``"timeout"``, ``"grasp_lost"``,
+    ``"stale_feedback"`` or ``"hardware_fault"``. Tracking errors in px (None for
+    regulation). ``trajectory``: times, features and targets of every new frame.
+    """
+
+    reached_all: bool
+    time_s: float
+    travel_px: float
+    reason: str
+    message: str
+    set_points: tuple[SetPointResult, ...]
+    gains: PMPGains | None
+    probe_time_s: float
+    mean_error_px: float | None = None
+    max_error_x_px: float | None = None
+    max_error_y_px: float | None = None
+    correction_deg: float = 0.0
+    trajectory: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def as_record(self) -> dict[str, Any]:
+        """The JSON-able summary (no trajectory)."""
+        return {
+            "reached_all": self.reached_all,
+            "time_s": self.time_s,
+            "travel_px": self.travel_px,
+            "mean_error_px": self.mean_error_px,
+            "max_error_x_px": self.max_error_x_px,
+            "max_error_y_px": self.max_error_y_px,
+            "reason": self.reason,
+            "message": self.message,
+            "set_points_reached": sum(sp.reached for sp in self.set_points),
+            "set_points": [
+                {
+                    "index": sp.index,
+                    "reached": sp.reached,
+                    "time_s": sp.time_s,
+                    "travel_px": sp.travel_px,
+                }  # fmt: skip
+                for sp in self.set_points
+            ],
+            "gains": None
+            if self.gains is None
+            else {
+                "k_x": self.gains.k_x,
+                "k_y": self.gains.k_y,
+                "k_theta_x": self.gains.k_theta_x,
+                "k_theta_y": self.gains.k_theta_y,
+            },
+            "probe_time_s": self.probe_time_s,
+            "correction_deg": self.correction_deg,
+        }
+
+
+def _mean_pose(pose_source, clock, sleep, duration: float, max_age: float, period: float):
+    """Mean of the distinct poses seen over ``duration`` s: (x, y, theta)."""
+    seen = {}
+    end = clock() + duration
+    while clock() < end:
+        stamped = pose_source.latest(max_age)
+        seen[stamped.stamp] = stamped.pose
+        sleep(period)
+    poses = np.array([[p.x, p.y, p.theta] for p in seen.values()])
+    return poses.mean(axis=0)
+
+
+def _first_pose(pose_source, clock, sleep, max_age: float, wait: float = 1.0) -> None:
+    """Wait up to ``wait`` s for the camera's first fresh pose (StaleFeedbackError after)."""
+    deadline = clock() + wait
+    while True:
+        try:
+            pose_source.latest(max_age)
+            return
+        except StaleFeedbackError:
+            if clock() >= deadline:
+                raise
+        sleep(1.0 / 30.0)
+
+
+def probe_pmp_gains(
+    bus,
+    pose_source,
+    *,
+    clock,
+    sleep,
+    names: tuple[str, str] = ("left", "right"),
+    pmp1: float = 0.1,
+    pmp2: float = 0.08,
+    symmetry_axis_x: float = 0.01778,
+    settle: float = 0.5,
+    average: float = 0.3,
+    max_pose_age: float = 0.25,
+) -> PMPGains:
+    """Estimate the PMP gains from four small probing motions (PMP1 out, PMP2 in and
+    back there, PMP1 back), each measured by the camera (:func:`estimate_pmp_gains`).
+
+    The PMP2 probes are made off the symmetry axis, where the PMP2 rotation of Eq. (6)
+    is observable. The servos must be in position mode with torque on; they end where
+    they started.
+    """
+    start = bus.read_positions(list(names))
+    q = np.array([start[names[0]], start[names[1]]], dtype=float)
+    moves = [np.array([pmp1, -pmp1]), np.array([pmp2, pmp2]), np.array([-pmp2, -pmp2]),
+             np.array([-pmp1, pmp1])]  # fmt: skip
+    period = 1.0 / 30.0
+    dq, dpose, p = [], [], []
+    before = _mean_pose(pose_source, clock, sleep, average, max_pose_age, period)
+    for move in moves:
+        q = q + move
+        bus.write_goal_positions({names[0]: float(q[0]), names[1]: float(q[1])})
+        sleep(settle)
+        after = _mean_pose(pose_source, clock, sleep, average, max_pose_age, period)
+        d = after - before
+        d[2] = math.remainder(d[2], 2.0 * math.pi)
+        dq.append(move)
+        dpose.append(d)
+        p.append(0.5 * (after[0] + before[0]) - symmetry_axis_x)
+        before = after
+    return estimate_pmp_gains(np.array(dq), np.array(dpose), np.array(p))
+
+
+def _travel(times, feats, components) -> float:
+    """Image travel along the measured path at 2 Hz (means of 15 frames at 30 fps)."""
+    if len(times) < 2:
+        return 0.0
+    pts = feats[:, components]
+    n = max(1, len(pts) // 15)
+    means = np.array([pts[i * 15 : (i + 1) * 15].mean(axis=0) for i in range(n)])
+    if len(pts) > n * 15:
+        means = np.vstack([means, pts[n * 15 :].mean(axis=0)])
+    means = np.vstack([pts[:1], means, pts[-1:]])
+    return float(np.sum(np.linalg.norm(np.diff(means, axis=0), axis=1)))
+
+
+def _stop_safely(bus, names, reason: str, open_positions, log, clock, sleep) -> None:
+    """Release on a lost grasp (open, then torque off), else hold the present goals."""
+    if reason == "grasp_lost":
+        report = None if log is None else log.write
+        apply_end_policy(bus, EndPolicy.PARK_THEN_RELEASE, park_positions=open_positions,
+                         clock=clock, sleep=sleep, report=report)  # fmt: skip
+        return
+    try:
+        present = bus.read_positions(list(names))
+        bus.write_goal_positions(present)
+        if log is not None:
+            log.event("safe_state", policy="hold_position", reason=reason, positions=present)
+    except Exception:  # noqa: BLE001 - the bus is failing: make the servos limp instead
+        apply_end_policy(bus, EndPolicy.TORQUE_OFF, clock=clock, sleep=sleep)
+
+
+def run_t42_episode(
+    hand,
+    set_points,
+    *,
+    camera: PinholeCamera | None = None,
+    adaptive: bool = True,
+    **options,
+) -> T42EpisodeResult:
+    """Run one T42 visual-servoing episode through the hand's devices.
+
+    Parameters
+    ----------
+    hand : object
+        ``hand.bus`` (a ServoBus whose servos ``names`` pull the tendons of ``q_1`` and
+        ``q_2``, position mode), ``hand.pose_source`` (the object's pose in the hand
+        frame), ``hand.clock`` and ``hand.sleep`` (a :class:`~ihmkit.sim.SimulatedHand`'s
+        sleep is its clock's).
+    set_points : sequence of (float, float), or TrackingReference
+        Regulation: the set points in turn, each the projection's two features (``xy``:
+        ``(u, v)`` px; ``x-theta``: ``(u px, alpha rad)``; ``y-theta``: ``(v px, alpha
+        rad)``) of ``camera``, each accepted when the error stays within ``tolerance_px``
+        (and ``angle_tolerance``) for ``hold_s``. Tracking: a :class:`TrackingReference`.
+    camera : PinholeCamera, optional
+        The camera model (default :data:`~ihmkit.servo.PAPER_CAMERA`; the hand's own
+        when its pose source carries one as ``camera``).
+    adaptive : bool
+        Eq. (20) with the adaptive correction, or Eq. (16).
+    **options
+        Any field of :class:`T42ControlOptions`, and: ``gains`` (PMPGains; probed when
+        None), ``probe`` (``(pmp1, pmp2)`` rad), ``names`` (``("left", "right")``),
+        ``limits`` (per servo ``(lo, hi)`` rad; default 0.8 rad either side of the start),
+        ``tolerance_px`` (3), ``angle_tolerance`` (2 deg, rad), ``hold_s`` (1),
+        ``timeout_s`` (per set point, 40 s), ``max_pose_age`` (0.25 s), ``log`` (a RunLog),
+        ``open_by`` (rad the fingers open by on a lost grasp, 0.3), ``acquire_s`` (tracking:
+        the reference starts once the object has held its start for 0.5 s, or after this
+        long from wherever the object got, 8 s).
+
+    Returns
+    -------
+    T42EpisodeResult
+    """
+    unknown = set(options) - _CONTROL_FIELDS - {
+        "gains", "probe", "names", "limits", "tolerance_px", "angle_tolerance", "hold_s",
+        "timeout_s", "max_pose_age", "log", "open_by", "acquire_s",
+    }  # fmt: skip
+    if unknown:
+        raise ConfigurationError(f"unknown options {sorted(unknown)}")
+    ctl_opts = T42ControlOptions(**{k: v for k, v in options.items() if k in _CONTROL_FIELDS})
+    bus, source, clock = hand.bus, hand.pose_source, hand.clock
+    sleep = getattr(hand, "sleep", None) or getattr(clock, "sleep", None) or time.sleep
+    if camera is None:
+        camera = getattr(source, "camera", None) or PAPER_CAMERA
+    if not isinstance(camera, PinholeCamera):
+        raise ConfigurationError(f"camera must be a PinholeCamera, got {camera!r}")
+    names = tuple(options.get("names", ("left", "right")))
+    tol = float(options.get("tolerance_px", 3.0))
+    angle_tol = float(options.get("angle_tolerance", math.radians(2.0)))
+    hold_s = float(options.get("hold_s", 1.0))
+    timeout = float(options.get("timeout_s", 40.0))
+    max_age = float(options.get("max_pose_age", 0.25))
+    acquire_s = float(options.get("acquire_s", 8.0))
+    log = options.get("log")
+    projection = ctl_opts.projection
+    idx = list(projection.components)
+    tracking = isinstance(set_points, TrackingReference)
+    if not tracking:
+        targets = [tuple(float(c) for c in sp) for sp in set_points]
+        if not targets or any(len(t) != 2 or not all(map(math.isfinite, t)) for t in targets):
+            raise ConfigurationError("set_points must be finite pairs of the projection's features")
+
+    start = bus.read_positions(list(names))
+    limits = options.get("limits") or {n: (start[n] - 0.8, start[n] + 0.8) for n in names}
+    open_by = float(options.get("open_by", 0.3))
+    open_positions = {n: max(limits[n][0], start[n] - open_by) for n in names}
+    t0 = clock()
+    gains = options.get("gains")
+    probe_time = 0.0
+    reason, message = "reached_all", ""
+    results: list[SetPointResult] = []
+    traj_t: list[float] = []
+    traj_s: list[np.ndarray] = []
+    traj_r: list[np.ndarray] = []
+    ctl = None
+    state = {"k": 0, "since": None, "sp_start": None, "done": False, "reg_start": None,
+             "track_start": None, "acquired": False}  # fmt: skip
+    watchdog = Watchdog(max_age, clock=clock, name="object pose")
+    try:
+        for n in names:
+            bus.set_operating_mode(n, OperatingMode.POSITION)
+        bus.write_goal_positions(start)
+        bus.set_torque(True, list(names))
+        _first_pose(source, clock, sleep, max_age)
+        if gains is None:
+            pmp1, pmp2 = options.get("probe", (0.1, 0.08))
+            gains = probe_pmp_gains(bus, source, clock=clock, sleep=sleep, names=names,
+                                    pmp1=pmp1, pmp2=pmp2, max_pose_age=max_age,
+                                    symmetry_axis_x=ctl_opts.symmetry_axis_x)  # fmt: skip
+            probe_time = clock() - t0
+        if log is not None:
+            log.event("t42_gains", k_x=gains.k_x, k_y=gains.k_y, k_theta_x=gains.k_theta_x,
+                      k_theta_y=gains.k_theta_y, probe_time_s=probe_time)  # fmt: skip
+        watchdog.reset()
+        ctl = T42Controller(bus, source, camera, gains, ctl_opts, names=names, limits=limits,
+                            adaptive=adaptive, max_pose_age=max_age, watchdog=watchdog)  # fmt: skip
+        ctl.measure()
+        if tracking:
+            first, _ = set_points.at(0.0)
+            ctl.set_target(first)
+        else:
+            ctl.set_target(_full(projection, targets[0], ctl.features))
+
+        def within(now: float) -> bool:
+            e = ctl.error()
+            px = [i for i in idx if i < 2]
+            ok = math.hypot(*[e[i] for i in px]) < tol if len(px) == 2 else abs(e[px[0]]) < tol
+            if 2 in idx:
+                ok = ok and abs(e[2]) < angle_tol
+            return ok
+
+        def tick(now: float):
+            if state["done"]:  # the rest of this chunk of the loop: keep still
+                return None
+            feats, stamp = ctl.measure()
+            if state["reg_start"] is None:
+                state["reg_start"] = now
+                state["sp_start"] = now
+            if tracking and state["acquired"]:
+                # the error at the frame's capture time; the reference's rate now
+                s, _ = set_points.at(stamp - state["track_start"])
+                _, r = set_points.at(now - state["track_start"])
+                ctl.set_target(s, r, feedforward=True)
+            traj_t.append(stamp)
+            traj_s.append(feats.copy())
+            traj_r.append(ctl.target.copy())
+            if tracking:
+                if not state["acquired"]:
+                    if within(now):
+                        state["since"] = now if state["since"] is None else state["since"]
+                        if now - state["since"] >= 0.5:
+                            state["acquired"] = True
+                            state["track_start"] = now
+                    else:
+                        state["since"] = None
+                    if not state["acquired"] and now - state["sp_start"] > acquire_s:
+                        state["acquired"] = True  # track from wherever the object got
+                        state["track_start"] = now
+                        state["late_start"] = True
+                elif now - state["track_start"] >= set_points.duration:
+                    state["done"] = "tracked"
+            else:
+                if within(now):
+                    if state["since"] is None:
+                        state["since"] = now
+                    if now - state["since"] >= hold_s:
+                        k = state["k"]
+                        seg = _segment(traj_t, traj_s, state["sp_start"], now, idx)
+                        results.append(SetPointResult(k + 1, targets[k], True,
+                                                      now - state["sp_start"], seg))  # fmt: skip
+                        state["k"] = k + 1
+                        state["since"] = None
+                        state["sp_start"] = now
+                        if state["k"] == len(targets):
+                            state["done"] = "reached_all"
+                        else:
+                            ctl.set_target(_full(projection, targets[state["k"]], feats))
+                else:
+                    state["since"] = None
+                if not state["done"] and now - state["sp_start"] > timeout:
+                    state["done"] = "timeout"
+            if state["done"]:
+                ctl.hold()
+                return None
+            ctl.command(now)
+            return None
+
+        limit = timeout * (1 if tracking else len(targets)) + (
+            set_points.duration if tracking else 0.0
+        )
+        guard = _UntilDone(watchdog, state)
+        while not state["done"]:
+            run_loop(tick, rate_hz=ctl_opts.rate_hz, duration=0.5, clock=clock, sleep=sleep,
+                     watchdog=guard, log=log, log_ticks=False)  # fmt: skip
+            if state["reg_start"] is not None and clock() - state["reg_start"] > limit + 5.0:
+                state["done"] = "timeout"
+        reason = state["done"]
+        if reason == "timeout":
+            message = "a set point was not reached in time"
+        if state.get("late_start"):
+            message = f"the start was not reached in {acquire_s:g} s; tracked from where it got"
+    except GraspLostError as err:
+        reason, message = "grasp_lost", str(err)
+    except StaleFeedbackError as err:
+        reason, message = "stale_feedback", str(err)
+    except (CommunicationError, HardwareFault) as err:
+        reason, message = "hardware_fault", f"{type(err).__name__}: {err}"
+    except BaseException:
+        _stop_safely(bus, names, "interrupted", open_positions, log, clock, sleep)
+        raise
+    _stop_safely(bus, names, reason, open_positions, log, clock, sleep)
+
+    times = np.array(traj_t)
+    feats = np.array(traj_s).reshape(-1, 3)
+    refs = np.array(traj_r).reshape(-1, 3)
+    if not tracking and reason not in ("reached_all",) and state["sp_start"] is not None:
+        k = state["k"]
+        if k < len(targets):
+            end = float(times[-1]) if len(times) else state["sp_start"]
+            seg = _segment(traj_t, traj_s, state["sp_start"], end, idx)
+            results.append(SetPointResult(k + 1, targets[k], False, end - state["sp_start"], seg))
+    reg_start = state["reg_start"]
+    end_t = float(times[-1]) if len(times) else t0
+    if not tracking and reason == "reached_all":
+        end_t = reg_start + sum(r.time_s for r in results)
+    keep = times <= end_t + 1e-9 if len(times) else np.zeros(0, dtype=bool)
+    travel = _travel(times[keep], feats[keep], [i for i in idx if i < 2] or [0])
+    mean_e = max_x = max_y = None
+    if tracking and state["track_start"] is not None:
+        t_meas = state["track_start"] + set_points.settle_cycles / set_points.frequency_hz
+        sel = times >= t_meas
+        if np.any(sel):
+            err = feats[sel, :2] - refs[sel, :2]
+            mean_e = float(np.mean(np.hypot(err[:, 0], err[:, 1])))
+            max_x = float(np.max(np.abs(err[:, 0])))
+            max_y = float(np.max(np.abs(err[:, 1])))
+    return T42EpisodeResult(
+        reached_all=reason in ("reached_all", "tracked"),
+        time_s=0.0 if reg_start is None else float(end_t - reg_start),
+        travel_px=travel,
+        reason=reason,
+        message=message,
+        set_points=tuple(results),
+        gains=gains,
+        probe_time_s=probe_time,
+        mean_error_px=mean_e,
+        max_error_x_px=max_x,
+        max_error_y_px=max_y,
+        correction_deg=0.0 if ctl is None else math.degrees(ctl.correction.angle),
+        trajectory={"t": times, "features": feats, "targets": refs},
+    )
+
+
+class _UntilDone:
+    """The pose watchdog while the episode runs; nothing to watch once it is done."""
+
+    def __init__(self, watchdog: Watchdog, state: dict) -> None:
+        self.watchdog = watchdog
+        self.state = state
+
+    def check(self, now: float | None = None) -> None:
+        if not self.state["done"]:
+            self.watchdog.check(now)
+
+
+def _full(projection: Projection, target, present) -> np.ndarray:
+    """A projection's two-feature target completed with the present third feature."""
+    out = np.array(present, dtype=float)
+    for i, v in zip(projection.components, target, strict=True):
+        out[i] = v
+    return out
+
+
+def _segment(traj_t, traj_s, t_from: float, t_to: float, idx) -> float:
+    times = np.array(traj_t)
+    feats = np.array(traj_s).reshape(-1, 3)
+    sel = (times >= t_from - 1e-9) & (times <= t_to + 1e-9)
+    return _travel(times[sel], feats[sel], [i for i in idx if i < 2] or [0])
