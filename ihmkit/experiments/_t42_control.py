@@ -59,6 +59,9 @@ class T42ControlOptions:
         Fraction of each tick's direction mismatch the adaptive ``H`` takes up.
     adapt_max_angle : float
         Largest correction angle, rad.
+    adapt_min_error_px : float
+        ``H`` learns only while the image error is at least this large, px (near a set
+        point the motion's direction is mostly noise).
     velocity_window : float
         Image motion over this many seconds gives the present velocity, s.
     min_speed_px : float
@@ -77,8 +80,9 @@ class T42ControlOptions:
     squeeze_band: tuple[float, float] = (-0.35, 0.55)
     symmetry_axis_x: float = 0.01778
     min_axis_distance: float = 0.003
-    adapt_rate: float = 0.15
-    adapt_max_angle: float = math.radians(60.0)
+    adapt_rate: float = 0.05
+    adapt_max_angle: float = math.radians(45.0)
+    adapt_min_error_px: float = 10.0
     velocity_window: float = 0.3
     min_speed_px: float = 3.0
     max_jump_px: float = 40.0
@@ -247,7 +251,9 @@ class T42Controller:
                 # window and a frame ago: compare with what was desired then
                 then = self.last_stamp - 0.5 * opts.velocity_window
                 past = [x for x in self._desired if x[0] <= then]
-                if past and all(x[1] is not None and not x[2] for x in self._window(then)):
+                far = math.hypot(*e[:2]) >= opts.adapt_min_error_px or 2 in self._idx
+                window = self._window(then)
+                if far and past and all(x[1] is not None and not x[2] for x in window):
                     c = unit_hand_velocity(m, measured * mask, self._idx, min_norm=floor)
                     self.correction.update(past[-1][1], c)
             h = self.correction.matrix

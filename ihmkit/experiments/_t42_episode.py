@@ -254,9 +254,12 @@ def _travel(times, feats, components) -> float:
 def _stop_safely(bus, names, reason: str, open_positions, log, clock, sleep) -> None:
     """Release on a lost grasp (open, then torque off), else hold the present goals."""
     if reason == "grasp_lost":
-        report = None if log is None else log.write
-        apply_end_policy(bus, EndPolicy.PARK_THEN_RELEASE, park_positions=open_positions,
-                         clock=clock, sleep=sleep, report=report)  # fmt: skip
+        steps: list[dict] = []
+        failed = apply_end_policy(bus, EndPolicy.PARK_THEN_RELEASE, park_positions=open_positions,
+                                  clock=clock, sleep=sleep, report=steps.append)  # fmt: skip
+        if log is not None:
+            log.event("safe_state", policy="park_then_release", reason=reason, steps=steps,
+                      failed=sorted(failed))  # fmt: skip
         return
     try:
         present = bus.read_positions(list(names))

@@ -110,17 +110,19 @@ class T42Camera(FakePoseSource):
 
 
 def t42_pinch_angle(
-    obj: T42Object | str, squeeze: float = 0.7, *, grasp_at: float = 0.6, **plant_kwargs
+    obj: T42Object | str, squeeze: float | None = None, *, grasp_at: float = 0.6, **plant_kwargs
 ) -> float:
     """The servo angle, rad (both servos), at which the T42 pinches ``obj`` with
-    ``squeeze`` newtons of normal force at ``grasp_at`` of its pads."""
+    ``squeeze`` newtons of normal force (default the object's) at ``grasp_at`` of its pads."""
     from scipy.optimize import brentq
 
     obj = t42_object(obj)
-    target = check_scalar("squeeze", squeeze, positive=True)
+    target = check_scalar("squeeze", obj.squeeze if squeeze is None else squeeze, positive=True)
 
     def excess(q: float) -> float:
-        plant = T42Plant(obj, grasp_at=grasp_at, creep=0.0, servo_resolution=0.0, **plant_kwargs)
+        plant = T42Plant(
+            obj, grasp_at=grasp_at, creep=0.0, servo_resolution=0.0, mismatch=0.0, **plant_kwargs
+        )
         act = ActuatorState(0.0, {"left": q, "right": q}, {}, {}, {})
         try:
             plant.step(0.0, act)
@@ -141,7 +143,7 @@ def t42_hand(
     obj: T42Object | str = "cylinder-3cm",
     *,
     seed: int | None = None,
-    squeeze: float = 0.7,
+    squeeze: float | None = None,
     camera: PinholeCamera = PAPER_CAMERA,
     pixel_noise: float = 0.5,
     angle_noise: float = math.radians(0.5),
@@ -156,7 +158,8 @@ def t42_hand(
 
     Two position-only servos ``left`` (id 1, ``q_1``) and ``right`` (id 2, ``q_2``), as
     the RX servos on Protocol 1.0 (no current mode), start at the pinch angle of
-    ``squeeze`` newtons (:func:`t42_pinch_angle`); the object is pinched at 0.6 of the
+    ``squeeze`` newtons (:func:`t42_pinch_angle`; default the object's
+    :attr:`~ihmkit.sim.plants.T42Object.squeeze`); the object is pinched at 0.6 of the
     pads; a :class:`T42Camera` at 30 fps with ``pixel_noise`` px, ``angle_noise`` rad and
     ``latency_frames`` of latency. ``plant`` replaces the T42 plant (any
     :class:`~ihmkit.sim.Plant` driven by servos ``left`` and ``right``); then ``obj``
@@ -166,7 +169,8 @@ def t42_hand(
     model), ``hand.clock`` and ``hand.plant``.
     """
     clock = clock if clock is not None else SimClock()
-    q0 = t42_pinch_angle(obj, squeeze)
+    obj = t42_object(obj)
+    q0 = t42_pinch_angle(obj, obj.squeeze if squeeze is None else squeeze)
     motors = [
         FakeMotor(
             name,

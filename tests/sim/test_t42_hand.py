@@ -86,7 +86,7 @@ def test_pinch_angle_gives_the_squeeze():
     from ihmkit.sim.plants import T42Plant
 
     q = t42_pinch_angle("cylinder-4cm", 0.5)
-    plant = T42Plant("cylinder-4cm", creep=0.0, servo_resolution=0.0)
+    plant = T42Plant("cylinder-4cm", creep=0.0, servo_resolution=0.0, mismatch=0.0)
     plant.step(0.0, ActuatorState(0.0, {"left": q, "right": q}, {}, {}, {}))
     assert plant.contact_forces[0] == pytest.approx(0.5, abs=1e-4)
     with pytest.raises(ConfigurationError, match="no servo angle"):

@@ -120,6 +120,8 @@ class T42Object:
         metre of compression). A face of length ``l`` (at most the pad's) then rocks
         with stiffness ``rubber_stiffness * l^3 / 12`` and its edge lifts off - the
         prism rolls onto a corner - once the rocking moment exceeds ``N l / 6``.
+    squeeze : float
+        Normal force of the first pinch, N (a wider, heavier prism is pinched harder).
     """
 
     name: str
@@ -127,6 +129,7 @@ class T42Object:
     width: float
     length: float
     rubber_stiffness: float = 0.0
+    squeeze: float = 0.7
 
     def __post_init__(self) -> None:
         if self.shape not in ("cylinder", "prism"):
@@ -137,18 +140,19 @@ class T42Object:
         if self.shape == "prism" and k == 0.0:
             raise ConfigurationError("a prism needs a rubber_stiffness > 0")
         object.__setattr__(self, "rubber_stiffness", k)
+        object.__setattr__(self, "squeeze", check_scalar("squeeze", self.squeeze, positive=True))
 
 
 _RUBBER = 0.005  # m, the prisms' rubber coat (Fig. 5)
-_ROCK = 2500.0  # N/m^2: a 4 cm face at 0.6 N lifts an edge at about 17 deg of rocking
+_ROCK = 1500.0  # N/m^2: a 4 cm face at 0.6 N lifts an edge at about 29 deg of rocking
 
 T42_OBJECTS: dict[str, T42Object] = {
     "cylinder-2cm": T42Object("cylinder-2cm", "cylinder", 0.02, 0.02),
     "cylinder-3cm": T42Object("cylinder-3cm", "cylinder", 0.03, 0.03),
     "cylinder-4cm": T42Object("cylinder-4cm", "cylinder", 0.04, 0.04),
     "prism-2x4cm": T42Object("prism-2x4cm", "prism", 0.02 + 2 * _RUBBER, 0.04, _ROCK),
-    "prism-3x5cm": T42Object("prism-3x5cm", "prism", 0.03 + 2 * _RUBBER, 0.05, _ROCK),
-    "prism-4x6cm": T42Object("prism-4x6cm", "prism", 0.04 + 2 * _RUBBER, 0.06, _ROCK),
+    "prism-3x5cm": T42Object("prism-3x5cm", "prism", 0.03 + 2 * _RUBBER, 0.05, _ROCK, 0.9),
+    "prism-4x6cm": T42Object("prism-4x6cm", "prism", 0.04 + 2 * _RUBBER, 0.06, _ROCK, 1.0),
 }
 """The paper's six objects (Fig. 5): cylinders of 2, 3, 4 cm; prisms 2x4, 3x5, 4x6 cm."""
 
@@ -187,8 +191,14 @@ class T42Plant:
     servo_resolution : float
         The servos settle on whole ticks of this size, rad (an RX servo: 300 deg over
         1024 ticks); 0 for exact positions.
+    mismatch : float
+        Relative spread of each finger's tendon moment arms and spring stiffnesses about
+        the nominal geometry (hand-made fingers differ): every one of the eight is scaled
+        by ``1 + mismatch * z`` with ``z`` seeded standard normal (clipped at 2). The hand
+        is then not symmetric, so PMP2 also moves the object along x and turns it on the
+        axis - coupling the PMP model does not have.
     seed : int, optional
-        Seed of the creep factors.
+        Seed of the creep factors and of the finger mismatch.
     """
 
     def __init__(
@@ -201,6 +211,7 @@ class T42Plant:
         creep: float = 2e-4,
         resolve: float = 1e-3,
         servo_resolution: float = math.radians(300.0) / 1024.0,
+        mismatch: float = 0.02,
         seed: int | None = None,
     ) -> None:
         self.obj = t42_object(obj)
@@ -218,6 +229,13 @@ class T42Plant:
         self._rocking = self.obj.rubber_stiffness * face**3 / 12.0
         rng = np.random.default_rng(seed)
         self._creep_gain = tuple(float(v) for v in rng.uniform(0.5, 1.5, 2))
+        self.mismatch = check_scalar("mismatch", mismatch, nonnegative=True)
+        g = self.geometry
+        nominal = np.array([g.r1, g.r2, g.k1, g.k2])
+        self._nominal = (tuple(nominal), tuple(nominal))
+        factors = 1.0 + self.mismatch * np.clip(rng.standard_normal((2, 4)), -2.0, 2.0)
+        self._fingers = self._nominal  # the first pinch is found on the nominal hand
+        self._built = (tuple(nominal * factors[0]), tuple(nominal * factors[1]))
         self._crept = 0.0
         self._z: np.ndarray | None = None  # unknowns and multipliers of the last solve
         self._q: tuple[float, float] | None = None
@@ -273,10 +291,11 @@ class T42Plant:
         (cylinder: ``u_L = theta``, ``u_R`` unused) or rocking angle (prism)."""
         g = self.geometry
         pL1, pR1, uL, uR = v
-        pL2 = (g.rho * q[0] - g.r1 * pL1) / g.r2
-        pR2 = (g.rho * q[1] - g.r1 * pR1) / g.r2
-        cl = -1.0 + g.r1 / g.r2  # d beta_L2 / d phi_L1
-        cr = 1.0 - g.r1 / g.r2  # d beta_R2 / d phi_R1
+        (r1L, r2L, _, _), (r1R, r2R, _, _) = self._fingers
+        pL2 = (g.rho * q[0] - r1L * pL1) / r2L
+        pR2 = (g.rho * q[1] - r1R * pR1) / r2R
+        cl = -1.0 + r1L / r2L  # d beta_L2 / d phi_L1
+        cr = 1.0 - r1R / r2R  # d beta_R2 / d phi_R1
         bL1 = _HALF_PI - pL1
         bL2 = bL1 - pL2
         bR1 = _HALF_PI + pR1
@@ -345,12 +364,12 @@ class T42Plant:
     def _energy_gradient(self, q, v):
         g = self.geometry
         pL1, pR1, uL, uR = v
-        pL2 = (g.rho * q[0] - g.r1 * pL1) / g.r2
-        pR2 = (g.rho * q[1] - g.r1 * pR1) / g.r2
-        ratio = g.r1 / g.r2
+        (r1L, r2L, k1L, k2L), (r1R, r2R, k1R, k2R) = self._fingers
+        pL2 = (g.rho * q[0] - r1L * pL1) / r2L
+        pR2 = (g.rho * q[1] - r1R * pR1) / r2R
         r1, r2 = g.phi_rest
-        dL = g.k1 * (pL1 - r1) - ratio * g.k2 * (pL2 - r2)
-        dR = g.k1 * (pR1 - r1) - ratio * g.k2 * (pR2 - r2)
+        dL = k1L * (pL1 - r1) - (r1L / r2L) * k2L * (pL2 - r2)
+        dR = k1R * (pR1 - r1) - (r1R / r2R) * k2R * (pR2 - r2)
         if self.obj.shape == "cylinder":
             return (dL, dR, 0.0)
         kr = self._rocking
@@ -421,6 +440,19 @@ class T42Plant:
         self._z = z
         self._q = (qm, qm)
         self._accept(z, (qm, qm), raise_on_loss=False)
+        if self.lost is None and self._built != self._nominal:
+            # the built hand settles from the nominal pinch, in small steps
+            start = [np.array(f) for f in self._nominal]
+            end = [np.array(f) for f in self._built]
+            for frac in (0.25, 0.5, 0.75, 1.0):
+                self._fingers = tuple(
+                    tuple(a + frac * (b - a)) for a, b in zip(start, end, strict=True)
+                )
+                z = self._solve((qm, qm), self._z)
+                if z is None:
+                    self.lost = "no equilibrium on the built (mismatched) hand"
+                    break
+                self._accept(z, (qm, qm), raise_on_loss=False)
         if self.lost is not None:
             raise ConfigurationError(f"{self.obj.name}: the first pinch does not hold: {self.lost}")
         if q != (qm, qm):

@@ -16,6 +16,7 @@ def act(q1, q2, t=0.0):
 
 
 def grasped(name="cylinder-3cm", q=0.47, **kw):
+    kw.setdefault("mismatch", 0.0)  # the nominal, symmetric hand
     plant = T42Plant(name, creep=0.0, servo_resolution=0.0, **kw)
     plant.step(0.0, act(q, q))
     return plant
@@ -42,6 +43,7 @@ def pad_lines(joints):
 
 def test_is_a_plant():
     assert isinstance(T42Plant(), Plant)
+    assert T42Geometry().palm == pytest.approx(0.03556)
     assert set(T42_OBJECTS) == {
         "cylinder-2cm",
         "cylinder-3cm",
@@ -136,6 +138,19 @@ def test_primitives_move_the_object_as_the_paper_says():
     assert turns[0] * turns[1] < 0
 
 
+def test_finger_mismatch_is_seeded_and_couples_the_primitives():
+    q = 0.47
+    moved = []
+    for seed in (5, 5, 6):
+        p = grasped(q=q, mismatch=0.1, seed=seed)
+        x0 = p.object_pose.x
+        walk(p, (q, q), (q + 0.15, q + 0.15))  # PMP2 only
+        moved.append(p.object_pose.x - x0)
+    assert moved[0] == moved[1] != moved[2]
+    assert abs(moved[0]) > 1e-4  # a mismatched hand moves the object sideways too
+    assert abs(moved[2]) > 1e-4
+
+
 def test_cylinder_released_too_far_loses_the_grasp():
     q = 0.47
     plant = grasped(q=q)
@@ -162,7 +177,7 @@ def test_prism_flips_at_the_side_but_holds_in_the_centre():
 def test_creep_is_seeded():
     poses = []
     for seed in (3, 3, 4):
-        plant = T42Plant("cylinder-2cm", creep=2e-3, seed=seed, servo_resolution=0.0)
+        plant = T42Plant("cylinder-2cm", creep=2e-3, seed=seed, servo_resolution=0.0, mismatch=0.0)
         plant.step(0.0, act(0.69, 0.69))
         walk(plant, (0.69, 0.69), (0.69 + 0.3, 0.69 - 0.1))
         for _ in range(200):
@@ -178,4 +193,4 @@ def test_bad_configuration():
     with pytest.raises(ConfigurationError, match="needs servos"):
         T42Plant().step(0.0, ActuatorState(0.0, {"a": 0.0}, {}, {}, {}))
     with pytest.raises(ConfigurationError, match="first pinch"):
-        T42Plant(creep=0.0).step(0.0, act(-0.4, -0.4))
+        T42Plant(creep=0.0, mismatch=0.0).step(0.0, act(-0.4, -0.4))

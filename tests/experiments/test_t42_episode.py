@@ -1,0 +1,145 @@
+import math
+
+import numpy as np
+import pytest
+
+from ihmkit.experiments import TrackingReference, run_t42_episode
+from ihmkit.hw.fakes import FakeMotor, FakeServoBus
+from ihmkit.hw.interfaces import OperatingMode
+from ihmkit.hw.safety import RunLog, read_run_log
+from ihmkit.servo import PAPER_CAMERA, PMPGains
+from ihmkit.sim import SimClock, SimulatedHand, T42Camera, t42_hand
+from ihmkit.state import Pose2D
+
+TRUE = PMPGains(0.03, -0.05, -0.4, -15.0)
+
+
+class PMPModelPlant:
+    """A plant that is the PMP model of Eqs. (1)-(6) (optionally with its motion turned
+    by ``skew``): not the T42 plant, to show the episode works on any Plant."""
+
+    def __init__(self, gains=TRUE, skew=0.0, q0=0.5, start=(0.01778, 0.075)):
+        self.gains, self.skew, self.q0, self.start = gains, skew, q0, start
+        self._pose = Pose2D(*start, 0.0)
+
+    @property
+    def object_pose(self):
+        return self._pose
+
+    def step(self, dt, actuators):
+        a = 0.5 * (actuators.positions["left"] - actuators.positions["right"])
+        b = 0.5 * (actuators.positions["left"] + actuators.positions["right"]) - self.q0
+        dx, dy = self.gains.k_x * a, self.gains.k_y * b
+        c, s = math.cos(self.skew), math.sin(self.skew)
+        x = self.start[0] + c * dx - s * dy
+        y = self.start[1] + s * dx + c * dy
+        theta = -self.gains.k_theta_x * a - (x - 0.01778) * self.gains.k_theta_y * b
+        self._pose = Pose2D(x, y, theta)
+        return None
+
+
+def model_hand(seed=0, **plant_kwargs):
+    clock = SimClock()
+    motors = [
+        FakeMotor(
+            n, i, min_position=-1.0, max_position=2.0, position=0.5, modes=(OperatingMode.POSITION,)
+        )  # fmt: skip
+        for n, i in (("left", 1), ("right", 2))
+    ]
+    camera = T42Camera(clock, PAPER_CAMERA, pixel_noise=0.3, seed=seed)
+    return SimulatedHand(FakeServoBus(motors), clock=clock, plant=PMPModelPlant(**plant_kwargs),
+                         pose_source=camera, max_substep=0.01)  # fmt: skip
+
+
+def start_px(hand):
+    hand.step(0.2)
+    return hand.pose_source.camera.features(hand.pose_source.latest().pose)
+
+
+def test_regulation_on_any_plant_probes_the_gains_and_reaches_every_set_point():
+    hand = model_hand()
+    u0, v0, _ = start_px(hand)
+    sps = [(u0, v0), (u0 + 40, v0), (u0 + 40, v0 + 20)]
+    result = run_t42_episode(hand, sps, adaptive=False)
+    assert result.reason == "reached_all" and result.reached_all
+    assert len(result.set_points) == 3 and all(sp.reached for sp in result.set_points)
+    g = result.gains
+    assert g.k_x == pytest.approx(TRUE.k_x, rel=0.05)
+    assert g.k_y == pytest.approx(TRUE.k_y, rel=0.05)
+    assert g.k_theta_x == pytest.approx(TRUE.k_theta_x, rel=0.1)
+    # the last set point was held within 3 px for 1 s: where the camera sees the object now
+    last = hand.pose_source.camera.features(hand.pose_source.latest().pose)
+    assert math.hypot(last[0] - sps[-1][0], last[1] - sps[-1][1]) < 3.5
+    # time adds up over the set points; travel is at least the straight-line distance
+    assert result.time_s == pytest.approx(sum(sp.time_s for sp in result.set_points), abs=0.1)
+    assert 60.0 - 3 <= result.travel_px <= 60.0 * 1.3
+    assert result.set_points[0].time_s == pytest.approx(1.0, abs=0.1)  # SP 1 holds at once
+
+
+def test_adaptation_straightens_the_path_on_a_skewed_plant():
+    """The probes see only the primitives' own axes; the plant turns every motion by
+    35 deg. Eq. (20)'s H takes up the turn, so the path is shorter than Eq. (16)'s."""
+    travel = {}
+    for adaptive in (False, True):
+        hand = model_hand(seed=1, skew=math.radians(35.0))
+        u0, v0, _ = start_px(hand)
+        sps = [(u0, v0), (u0 + 40, v0), (u0 + 40, v0 + 15), (u0 - 20, v0 + 15), (u0, v0)]
+        result = run_t42_episode(hand, sps, adaptive=adaptive)
+        assert result.reached_all, result.message
+        travel[adaptive] = result.travel_px
+        if adaptive:
+            assert result.correction_deg == pytest.approx(-35.0, abs=12.0)
+    assert travel[True] < travel[False]
+
+
+def test_tracking_a_circle_on_the_model_plant():
+    hand = model_hand()
+    u0, v0, _ = start_px(hand)
+    ref = TrackingReference("circle", (u0, v0), 20.0, cycles=1)
+    result = run_t42_episode(hand, ref, adaptive=False, gain=2.5, max_rate=1.0)
+    assert result.reason == "tracked"
+    assert result.mean_error_px < 3.0
+    assert result.max_error_x_px < 8.0 and result.max_error_y_px < 8.0
+
+
+def test_lost_prism_is_reported_and_the_fingers_released(tmp_path):
+    hand = t42_hand("prism-2x4cm", seed=4)
+    u0, v0, _ = start_px(hand)
+    with RunLog(tmp_path / "run.jsonl", clock=hand.clock) as log:
+        result = run_t42_episode(hand, [(u0, v0), (u0 + 110, v0 + 20)], adaptive=False, log=log)
+    assert result.reason == "grasp_lost" and not result.reached_all
+    assert "prism" in result.message
+    assert [sp.reached for sp in result.set_points] == [True, False]
+    # no command after the loss: the servos were opened and released
+    for name in ("left", "right"):
+        assert hand.bus.true_state(name)["torque"] is False
+    records = read_run_log(tmp_path / "run.jsonl")
+    assert any(r["event"] == "fault" and r["error_type"] == "GraspLostError" for r in records)
+    assert any(r["event"] == "safe_state" for r in records)
+
+
+def test_stale_camera_stops_and_holds():
+    hand = model_hand()
+    u0, v0, _ = start_px(hand)
+    hand.at(6.0, hand.pose_source.go_stale)
+    result = run_t42_episode(hand, [(u0 + 40, v0), (u0, v0)], adaptive=True,
+                             gains=TRUE, max_pose_age=0.2)  # fmt: skip
+    assert result.reason == "stale_feedback"
+    assert "stale" in result.message
+    stopped = hand.clock()
+    held = {n: hand.bus.true_state(n) for n in ("left", "right")}
+    assert all(s["torque"] for s in held.values())  # holding, not dropping the object
+    for s in held.values():
+        assert s["goal_position"] == pytest.approx(s["position"], abs=1e-6)
+    assert stopped < 6.0 + 0.2 + 2 / 30 + 0.05  # within the pose age and a tick or two
+
+
+def test_bad_options_and_set_points():
+    hand = model_hand()
+    with pytest.raises(ValueError, match="unknown options"):
+        run_t42_episode(hand, [(320, 240)], bogus=1)
+    with pytest.raises(ValueError, match="finite pairs"):
+        run_t42_episode(hand, [(320, 240, 0)])
+    with pytest.raises(ValueError):
+        TrackingReference("square", (0, 0), 10.0)
+    assert np.isfinite(TrackingReference("line", (0, 0), 10.0).duration)

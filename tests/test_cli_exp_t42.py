@@ -1,0 +1,52 @@
+import json
+
+from ihmkit.cli import main
+
+FIELDS = (
+    "object", "case", "adaptive", "reached_all", "time_s", "travel_px", "mean_error_px",
+    "max_error_x_px", "max_error_y_px", "reason",
+)  # fmt: skip
+
+
+def test_experiment_t42_prisms_track_only_the_centre_circle(tmp_path, capsys):
+    out = tmp_path / "runs.json"
+    plots = tmp_path / "plots"
+    rc = main(
+        [
+            "experiment",
+            "t42",
+            "--objects",
+            "prism-2x4cm",
+            "--cases",
+            "tracking",
+            "--seed",
+            "1",
+            "--json",
+            str(out),
+            "--plot",
+            str(plots),
+        ]  # fmt: skip
+    )
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "Table I" in text and "4.4/9/19" in text  # the paper's figures beside ours
+    runs = json.loads(out.read_text())["runs"]
+    assert [r["case"] for r in runs] == [
+        "track-circle-left", "track-circle-centre", "track-circle-right",
+    ]  # fmt: skip
+    for r in runs:
+        assert set(FIELDS) <= set(r)
+        assert r["object"] == "prism-2x4cm" and r["adaptive"] is False
+    left, centre, right = runs
+    assert left["reason"] == right["reason"] == "grasp_lost"  # Fig. 9 at the side circles
+    assert "flipped" in left["message"]
+    assert centre["reason"] == "tracked" and centre["reached_all"]
+    assert 0.0 < centre["mean_error_px"] < 10.0
+    assert len(list(plots.glob("*.png"))) == 3
+
+
+def test_experiment_t42_rejects_unknown_names(capsys):
+    assert main(["experiment", "t42", "--objects", "sphere-1cm"]) == 1
+    assert "unknown T42 object" in capsys.readouterr().err
+    assert main(["experiment", "t42", "--cases", "juggling"]) == 1
+    assert "unknown cases" in capsys.readouterr().err
