@@ -151,7 +151,7 @@ def t42_hand(
     creep: float = 2e-4,
     position_noise: float = 0.0,
     clock: SimClock | None = None,
-    max_substep: float = 0.005,
+    max_substep: float = 0.01,
     plant: T42Plant | None = None,
 ) -> SimulatedHand:
     """A simulated T42 pinching ``obj``, seen by the paper's camera.
