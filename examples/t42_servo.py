@@ -30,8 +30,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ihmkit.experiments import run_t42_episode
-from ihmkit.experiments._t42_study import SET_POINTS_XY
+from ihmkit.experiments import SET_POINTS_XY, run_t42_episode
 from ihmkit.hw.interfaces import PoseSource, ServoBus
 from ihmkit.hw.safety import RunLog
 from ihmkit.servo import PinholeCamera

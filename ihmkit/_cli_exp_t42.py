@@ -57,8 +57,7 @@ def register(studies: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ihmkit.errors import ConfigurationError
-    from ihmkit.experiments import local_executor, run_sweep, task_seeds
-    from ihmkit.experiments._t42_study import run_t42_task, t42_tasks
+    from ihmkit.experiments import local_executor, run_sweep, run_t42_task, t42_tasks, task_seeds
 
     if args.trials < 1:
         raise ConfigurationError(f"--trials must be >= 1, got {args.trials}")
@@ -88,7 +87,7 @@ def _run(args: argparse.Namespace) -> int:
             json.dump({"runs": plain}, fh, indent=1)
         print(f"wrote {args.json} ({len(plain)} runs)")
     if args.plot:
-        from ihmkit.experiments._t42_plots import plot_t42_runs
+        from ihmkit.experiments import plot_t42_runs
 
         written = plot_t42_runs(runs, args.plot)
         print(f"wrote {len(written)} plots to {args.plot}")
@@ -100,8 +99,7 @@ def _fmt(value: Any, spec: str = ".1f") -> str:
 
 
 def _print_tables(runs: list[dict[str, Any]]) -> None:
-    from ihmkit.experiments import summarize
-    from ihmkit.experiments._t42_study import PAPER_ADAPTIVE, PAPER_REGULATION, PAPER_TABLE_I
+    from ihmkit.experiments import PAPER_ADAPTIVE, PAPER_REGULATION, PAPER_TABLE_I, summarize
 
     reg = [r for r in runs if r.get("case", "").startswith("regulation")]
     if reg:

@@ -10,6 +10,7 @@ real hand, unchanged. Sweeps run on any :class:`concurrent.futures.Executor`.
 ``summarize``          mean and std of metrics per group (the papers' tables)
 ``local_executor``     a process pool for ``--jobs N``
 ``run_t42_episode``    one T42 visual-servoing episode (regulation or tracking)
+``t42_tasks``          the T42 paper's experiments as sweep tasks (``run_t42_task``)
 =====================  ================================================================
 """
 
@@ -30,6 +31,19 @@ from ihmkit.experiments._t42_episode import (
     probe_pmp_gains,
     run_t42_episode,
 )
+from ihmkit.experiments._t42_plots import plot_t42_runs
+from ihmkit.experiments._t42_study import (
+    PAPER_ADAPTIVE,
+    PAPER_REGULATION,
+    PAPER_TABLE_I,
+    SET_POINTS_XTHETA,
+    SET_POINTS_XY,
+    SET_POINTS_YTHETA,
+    T42_CASES,
+    TRACKING_POSITIONS,
+    run_t42_task,
+    t42_tasks,
+)
 
 __all__ = [
     "SweepResult",
@@ -45,4 +59,15 @@ __all__ = [
     "SetPointResult",
     "T42ControlOptions",
     "T42Controller",
+    "t42_tasks",
+    "run_t42_task",
+    "plot_t42_runs",
+    "T42_CASES",
+    "SET_POINTS_XY",
+    "SET_POINTS_XTHETA",
+    "SET_POINTS_YTHETA",
+    "TRACKING_POSITIONS",
+    "PAPER_REGULATION",
+    "PAPER_ADAPTIVE",
+    "PAPER_TABLE_I",
 ]

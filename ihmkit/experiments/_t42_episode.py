@@ -300,7 +300,7 @@ def run_t42_episode(
     **options
         Any field of :class:`T42ControlOptions`, and: ``gains`` (PMPGains; probed when
         None), ``probe`` (``(pmp1, pmp2)`` rad), ``names`` (``("left", "right")``),
-        ``limits`` (per servo ``(lo, hi)`` rad; default 0.8 rad either side of the start),
+        ``limits`` (per servo ``(lo, hi)`` rad; default 1 rad either side of the start),
         ``tolerance_px`` (3), ``angle_tolerance`` (2 deg, rad), ``hold_s`` (1),
         ``timeout_s`` (per set point, 40 s), ``max_pose_age`` (0.25 s), ``log`` (a RunLog),
         ``open_by`` (rad the fingers open by on a lost grasp, 0.3), ``acquire_s`` (tracking:
@@ -341,7 +341,7 @@ def run_t42_episode(
             raise ConfigurationError("set_points must be finite pairs of the projection's features")
 
     start = bus.read_positions(list(names))
-    limits = options.get("limits") or {n: (start[n] - 0.8, start[n] + 0.8) for n in names}
+    limits = options.get("limits") or {n: (start[n] - 1.0, start[n] + 1.0) for n in names}
     open_by = float(options.get("open_by", 0.3))
     open_positions = {n: max(limits[n][0], start[n] - open_by) for n in names}
     t0 = clock()

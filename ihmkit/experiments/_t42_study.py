@@ -45,7 +45,7 @@ SET_POINTS_XY = (
 )  # fmt: skip
 """Fig. 6a in this plant: ``(du, dv)`` px from SP 1 (v towards the palm)."""
 
-SET_POINTS_XTHETA = ((-40, 8.0), (-40, 12.0), (40, -8.0), (40, -12.0))
+SET_POINTS_XTHETA = ((-40, 6.0), (-40, 10.0), (40, -6.0), (40, -10.0))
 """Fig. 6b, green lines: ``(du px, alpha deg)`` (image angle, clockwise positive)."""
 
 SET_POINTS_YTHETA = ((-4, 8.0), (-4, -8.0), (24, 8.0), (24, -8.0))
@@ -140,6 +140,11 @@ def t42_tasks(
     for task, seed in zip(tasks, seeds(len(tasks)), strict=True):
         task["seed"] = seed
         task["keep_trajectory"] = bool(keep_trajectory)
+    # (c) compares the two laws on the same hands: trial k of both arms shares its seed
+    plain = {t["trial"]: t["seed"] for t in tasks if t["case"] == "adaptive" and not t["adaptive"]}
+    for task in tasks:
+        if task["case"] == "adaptive" and task["adaptive"]:
+            task["seed"] = plain[task["trial"]]
     return tasks
 
 

@@ -33,7 +33,7 @@ T42_SERVOS = (("left", 1), ("right", 2))
 """Servo names and ids of the T42 (REFERENCE section 2: ids 1 and 2); ``left`` is ``q_1``."""
 
 _RX_SPEED = 7.0  # rad/s, an RX-28's no-load speed (67 rpm)
-_RX_LIMITS = (-0.6, 1.7)  # rad of tendon travel the fingers allow
+_RX_LIMITS = (-1.0, 2.0)  # rad of tendon travel the servos allow
 
 
 class T42Camera(FakePoseSource):

@@ -24,7 +24,13 @@ def test_the_study_has_the_papers_runs():
     # (c) three trials each way
     adaptive = [a for _, c, a in cases if c == "adaptive"]
     assert sorted(adaptive) == [False] * 3 + [True] * 3
-    assert len({t["seed"] for t in tasks}) == len(tasks)
+    # paired trials: both laws on the same three hands; every other run its own seed
+    pairs = {}
+    for t in tasks:
+        if t["case"] == "adaptive":
+            pairs.setdefault(t["trial"], set()).add(t["seed"])
+    assert all(len(s) == 1 for s in pairs.values()) and len(pairs) == 3
+    assert len({t["seed"] for t in tasks}) == len(tasks) - 3
     assert len(SET_POINTS_XY) == 10 and SET_POINTS_XY[0] == (0, 0)
 
 
