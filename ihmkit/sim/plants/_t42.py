@@ -15,9 +15,9 @@ object closes the chain between the two pads:
   line; the contact travels along a pad by ``R`` times the relative turn), so it turns as
   the fingers move;
 * a prism (with its 0.5 cm rubber coat, Fig. 5) sits with a face on each pad, stuck, and
-  rocks on it against the rubber's rocking stiffness; when the rocking moment a face
-  needs exceeds what its normal force can hold over half the face, the prism flips
-  onto its corners (Fig. 9).
+  rocks on it against the rubber (a bed of springs); once the rocking moment a face
+  needs lifts the edge of the face off the pad (``N l / 6`` for a face of length ``l``
+  pressed with ``N``), the prism rolls onto its corners: the flip of Fig. 9.
 
 The object's pose is where the spring energy (plus the rubber's rocking energy) is least
 under the tendon and contact constraints: a constrained minimum found by solving its
@@ -30,11 +30,13 @@ equilibrium exists. Afterwards the object is gone: later steps do nothing and it
 stays where it was lost (the camera stops seeing it, see :class:`T42Camera`).
 
 What the PMP model of the controller does not know, and this plant has: gains that vary
-several-fold over the workspace, the coupling of x, y and rotation in both primitives,
-the rolling of cylinders and the rocking of prisms, the RX servos' 0.29 deg steps,
-camera noise and latency (:class:`T42Camera`), and - seeded - a slow creep of each
-contact along its pad when the tangential load is high (``creep``), the slip the paper
-calls nonholonomic motion.
+over the workspace (here ``K_x`` by about 10-15 % from the centre to the edges, much
+less than the several-fold of REFERENCE section 2's physics model), the coupling of x,
+y and rotation in both primitives (the object moves on an arc), the rolling of
+cylinders and the rocking of prisms, the RX servos' 0.29 deg steps, camera noise and
+latency (:class:`~ihmkit.sim.T42Camera`), and - seeded - fingers that differ from each
+other (``mismatch``) and a slow creep of each contact along its pad when the tangential
+load is high (``creep``), the slip the paper calls nonholonomic motion.
 """
 
 from __future__ import annotations
@@ -237,6 +239,7 @@ class T42Plant:
         self._fingers = self._nominal  # the first pinch is found on the nominal hand
         self._built = (tuple(nominal * factors[0]), tuple(nominal * factors[1]))
         self._crept = 0.0
+        self._pending_loss: str | None = None
         self._z: np.ndarray | None = None  # unknowns and multipliers of the last solve
         self._q: tuple[float, float] | None = None
         self._pose = Pose2D(0.5 * self.geometry.palm, 0.0, 0.0)
@@ -275,13 +278,15 @@ class T42Plant:
             return None
         crept = dt > 0.0 and self.creep > 0.0 and self._creep_contacts(dt)
         moved = max(abs(q[0] - self._q[0]), abs(q[1] - self._q[1])) > self.resolve
-        if not (crept or moved or getattr(self, "_pending_loss", None)):
+        if not (crept or moved or self._pending_loss):
             return None
         self._settle(q)
         return None
 
-    def lose(self, reason: str) -> None:
-        """Lose the grasp now (fault scripts): the next step raises GraspLostError."""
+    def lose(self, reason: str = "dropped by a fault script") -> None:
+        """Lose the grasp (fault scripts): the next step raises GraspLostError."""
+        if not isinstance(reason, str) or not reason:
+            raise ConfigurationError(f"reason must be a non-empty str, got {reason!r}")
         self._pending_loss = reason
 
     # ---- kinematics ----------------------------------------------------------------------
@@ -498,9 +503,8 @@ class T42Plant:
         self._q = q
         self._pose = Pose2D(cx, cy, wrap_angle(theta))
         reason = self._loss_reason(z, pads, joints)
-        pending = getattr(self, "_pending_loss", None)
-        if pending:
-            reason = pending
+        if self._pending_loss:
+            reason = self._pending_loss
         if reason is not None:
             if raise_on_loss:
                 self._fail(reason)

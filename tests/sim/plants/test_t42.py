@@ -194,3 +194,11 @@ def test_bad_configuration():
         T42Plant().step(0.0, ActuatorState(0.0, {"a": 0.0}, {}, {}, {}))
     with pytest.raises(ConfigurationError, match="first pinch"):
         T42Plant(creep=0.0, mismatch=0.0).step(0.0, act(-0.4, -0.4))
+
+
+def test_a_fault_script_can_drop_the_object():
+    plant = grasped()
+    plant.lose("bumped")
+    with pytest.raises(GraspLostError, match="bumped"):
+        plant.step(0.01, act(0.47, 0.47))
+    assert plant.lost == "bumped"
