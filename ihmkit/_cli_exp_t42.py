@@ -99,7 +99,13 @@ def _fmt(value: Any, spec: str = ".1f") -> str:
 
 
 def _print_tables(runs: list[dict[str, Any]]) -> None:
-    from ihmkit.experiments import PAPER_ADAPTIVE, PAPER_REGULATION, PAPER_TABLE_I, summarize
+    from ihmkit.experiments import (
+        PAPER_ADAPTIVE,
+        PAPER_REGULATION,
+        PAPER_SETTLING,
+        PAPER_TABLE_I,
+        summarize,
+    )
 
     reg = [r for r in runs if r.get("case", "").startswith("regulation")]
     if reg:
@@ -113,6 +119,15 @@ def _print_tables(runs: list[dict[str, Any]]) -> None:
             print(f"{r['object']:14} {r['case']:20} {r.get('set_points_reached', 0):>3}/{n:<4}"
                   f" {_fmt(r.get('time_s')):>8} {_fmt(r.get('travel_px'), '.0f'):>10}"
                   f"  {paper_text:>14}  {r.get('reason')}")  # fmt: skip
+        for r in reg:
+            paper = PAPER_SETTLING.get(r["case"])
+            if paper is None or r.get("reason") == "error":
+                continue
+            ours = ", ".join(
+                f"{sp['time_s'] - 1.0:.1f}" if sp["reached"] else "-" for sp in r["set_points"]
+            )
+            print(f"  {r['case']} settling s (time to the 1 s hold): {ours}"
+                  f"  | paper {', '.join(f'{p:.1f}' for p in paper)}")  # fmt: skip
         print()
     track = [r for r in runs if r.get("case", "").startswith("track-")]
     if track:

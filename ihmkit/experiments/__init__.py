@@ -35,6 +35,7 @@ from ihmkit.experiments._t42_plots import plot_t42_runs
 from ihmkit.experiments._t42_study import (
     PAPER_ADAPTIVE,
     PAPER_REGULATION,
+    PAPER_SETTLING,
     PAPER_TABLE_I,
     SET_POINTS_XTHETA,
     SET_POINTS_XY,
@@ -68,6 +69,7 @@ __all__ = [
     "SET_POINTS_YTHETA",
     "TRACKING_POSITIONS",
     "PAPER_REGULATION",
+    "PAPER_SETTLING",
     "PAPER_ADAPTIVE",
     "PAPER_TABLE_I",
 ]

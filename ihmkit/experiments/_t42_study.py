@@ -31,6 +31,7 @@ __all__ = [
     "SET_POINTS_YTHETA",
     "TRACKING_POSITIONS",
     "PAPER_REGULATION",
+    "PAPER_SETTLING",
     "PAPER_ADAPTIVE",
     "PAPER_TABLE_I",
     "t42_tasks",
@@ -64,6 +65,12 @@ PAPER_REGULATION = {
     "cylinder-4cm": (90.0, 605.0),
 }
 """Sec. IV.A: time (s) and pixel travel per cylinder through the 10 set points."""
+
+PAPER_SETTLING = {
+    "regulation-x-theta": (10.4, 23.8, 17.4, 26.3),
+    "regulation-y-theta": (8.9, 7.2, 17.6, 18.7),
+}
+"""Sec. IV.A, cases 2 and 3: settling time (s) of each of the four references."""
 
 PAPER_ADAPTIVE = {True: (63.8, 540.2), False: (81.4, 672.3)}
 """Sec. IV.C: mean time (s) and travel (px) of three trials, medium cylinder."""

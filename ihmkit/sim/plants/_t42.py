@@ -30,7 +30,7 @@ equilibrium exists. Afterwards the object is gone: later steps do nothing and it
 stays where it was lost (the camera stops seeing it, see :class:`T42Camera`).
 
 What the PMP model of the controller does not know, and this plant has: gains that vary
-over the workspace (here ``K_x`` by about 10-15 % from the centre to the edges, much
+over the workspace (here ``K_x`` by about 10 % from the centre to the edges, much
 less than the several-fold of REFERENCE section 2's physics model), the coupling of x,
 y and rotation in both primitives (the object moves on an arc), the rolling of
 cylinders and the rocking of prisms, the RX servos' 0.29 deg steps, camera noise and
