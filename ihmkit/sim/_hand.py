@@ -24,7 +24,7 @@ from ihmkit.errors import ConfigurationError, StaleFeedbackError
 from ihmkit.hw.fakes import FakeFrictionBoard, FakeGripper, FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.sim._clock import SimClock
 from ihmkit.sim._plant import ActuatorState, Plant
-from ihmkit.sim.plants._rigid import RigidObjectPlant
+from ihmkit.sim.plants import RigidObjectPlant
 from ihmkit.state import Finger, FrictionMode, HandState, Pose2D
 
 __all__ = ["SimulatedHand"]
@@ -251,10 +251,10 @@ class SimulatedHand:
         """
         clock = clock if clock is not None else SimClock()
         left = left or FakeMotor(
-            "left", 20, min_position=0.0, max_position=math.pi, position=math.radians(110.0)
+            "left", 20, position_limits=(0.0, math.pi), position=math.radians(110.0)
         )
         right = right or FakeMotor(
-            "right", 21, min_position=0.0, max_position=math.pi, position=math.radians(70.0)
+            "right", 21, position_limits=(0.0, math.pi), position=math.radians(70.0)
         )
         bus = FakeServoBus([left, right], seed=seed)
         board = FakeFrictionBoard(clock.sleep, switch_delay=switch_delay)

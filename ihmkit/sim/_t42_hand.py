@@ -24,7 +24,7 @@ from ihmkit.servo import PAPER_CAMERA, PinholeCamera
 from ihmkit.sim._clock import SimClock
 from ihmkit.sim._hand import SimulatedHand
 from ihmkit.sim._plant import ActuatorState
-from ihmkit.sim.plants._t42 import T42Object, T42Plant, t42_object
+from ihmkit.sim.plants import T42Object, T42Plant, t42_object
 from ihmkit.state import Pose2D
 
 __all__ = ["T42Camera", "t42_hand", "t42_pinch_angle", "T42_SERVOS"]
@@ -175,9 +175,8 @@ def t42_hand(
         FakeMotor(
             name,
             ident,
-            min_position=_RX_LIMITS[0],
-            max_position=_RX_LIMITS[1],
-            max_velocity=_RX_SPEED,
+            position_limits=_RX_LIMITS,
+            velocity_limit=_RX_SPEED,
             position=q0,
             modes=(OperatingMode.POSITION,),
         )

@@ -42,7 +42,7 @@ def model_hand(seed=0, **plant_kwargs):
     clock = SimClock()
     motors = [
         FakeMotor(
-            n, i, min_position=-1.0, max_position=2.0, position=0.5, modes=(OperatingMode.POSITION,)
+            n, i, position_limits=(-1.0, 2.0), position=0.5, modes=(OperatingMode.POSITION,)
         )  # fmt: skip
         for n, i in (("left", 1), ("right", 2))
     ]

@@ -2,6 +2,8 @@
 
 * :class:`EndPolicy` and :func:`apply_end_policy` - the explicit end state of a hand,
   applied motor by motor with bounded retries; one motor failing never skips the others.
+* :func:`report_failures` - how a ``with`` block reports the motors a policy missed
+  (shared by :class:`SafeStateGuard` and :class:`~ihmkit.hw.dynamixel.DynamixelBus`).
 * :class:`SafeStateGuard` - a context manager that applies the policy on exit, on any
   exception and on ``KeyboardInterrupt``, logs what it did, and re-raises.
 * :class:`Watchdog` - raises :class:`~ihmkit.errors.StaleFeedbackError` when the latest
@@ -15,13 +17,14 @@ Typical use::
         ...  # the control loop
 """
 
-from ihmkit.hw.safety._policy import EndPolicy, SafeStateGuard, apply_end_policy
+from ihmkit.hw.safety._policy import EndPolicy, SafeStateGuard, apply_end_policy, report_failures
 from ihmkit.hw.safety._runlog import RunLog, read_run_log
 from ihmkit.hw.safety._watchdog import Watchdog
 
 __all__ = [
     "EndPolicy",
     "apply_end_policy",
+    "report_failures",
     "SafeStateGuard",
     "Watchdog",
     "RunLog",
