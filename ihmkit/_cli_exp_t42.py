@@ -30,7 +30,11 @@ def register(studies: argparse._SubParsersAction) -> None:
     parser = studies.add_parser(
         "t42",
         help="T42 PMP visual servoing: regulation, tracking, adaptation (T42 paper, Sec. IV)",
-        description=__doc__.splitlines()[0],
+        description="The T42 paper's experiments (Sec. IV) on the simulated T42: (a) "
+        "regulation through the set points of Fig. 6a (x-y with every object; x-theta and "
+        "y-theta with the medium cylinder), (b) tracking of the line and circle references "
+        "of Fig. 6c, (c) regulation with and without the adaptive correction. Prints tables "
+        "beside the paper's figures.",
     )
     parser.add_argument(
         "--objects",
