@@ -167,4 +167,16 @@ def _print_tables(runs: list[dict[str, Any]]) -> None:
             print(f"{name:12} {n:>6} {_fmt(None if ok is None else ok * 100, '.0f'):>7}%"
                   f" {_fmt(t[0]):>7} +- {_fmt(t[1]):<4} {_fmt(p[0], '.0f'):>8} +- "
                   f"{_fmt(p[1], '.0f'):<5}  {paper[0]:>6} / {paper[1]:<6}")  # fmt: skip
+        plain = {r.get("trial"): r for r in adapt if r.get("adaptive") is False}
+        pairs = [
+            (r, plain[r.get("trial")])
+            for r in adapt
+            if r.get("adaptive") is True and r.get("trial") in plain
+            and r.get("reached_all") and plain[r.get("trial")].get("reached_all")
+        ]  # fmt: skip
+        if pairs:
+            faster = sum(a["time_s"] < b["time_s"] for a, b in pairs)
+            shorter = sum(a["travel_px"] < b["travel_px"] for a, b in pairs)
+            print(f"paired (the same hand both ways): adaptation faster in {faster}/{len(pairs)},"
+                  f" shorter in {shorter}/{len(pairs)}")  # fmt: skip
         print()

@@ -50,3 +50,20 @@ def test_experiment_t42_rejects_unknown_names(capsys):
     assert "unknown T42 object" in capsys.readouterr().err
     assert main(["experiment", "t42", "--cases", "juggling"]) == 1
     assert "unknown cases" in capsys.readouterr().err
+
+
+def test_adaptation_table_pairs_the_trials(capsys):
+    from ihmkit._cli_exp_t42 import _print_tables
+
+    def run(adaptive, trial, time_s, travel):
+        return {"object": "cylinder-3cm", "case": "adaptive", "adaptive": adaptive,
+                "trial": trial, "time_s": time_s, "travel_px": travel, "reached_all": True,
+                "reason": "reached_all"}  # fmt: skip
+
+    runs = [run(False, 1, 60.0, 520.0), run(False, 2, 58.0, 521.0),
+            run(True, 1, 59.0, 515.0), run(True, 2, 58.5, 514.0)]  # fmt: skip
+    _print_tables(runs)
+    out = capsys.readouterr().out
+    assert "59.0 +- 1.0" in out and "58.8 +- 0.2" in out  # means and population stds
+    assert "faster in 1/2, shorter in 2/2" in out
+    assert "63.8 / 540.2" in out and "81.4 / 672.3" in out
