@@ -24,14 +24,10 @@ from ihmkit.experiments._sweep import (
 
 # T42 (t42)
 from ihmkit.experiments._t42_control import T42Controller, T42ControlOptions
-from ihmkit.experiments._t42_episode import (
-    SetPointResult,
-    T42EpisodeResult,
-    TrackingReference,
-    probe_pmp_gains,
-    run_t42_episode,
-)
+from ihmkit.experiments._t42_episode import run_t42_episode
 from ihmkit.experiments._t42_plots import plot_t42_runs
+from ihmkit.experiments._t42_probe import probe_pmp_gains
+from ihmkit.experiments._t42_results import SetPointResult, T42EpisodeResult, TrackingReference
 from ihmkit.experiments._t42_study import (
     PAPER_ADAPTIVE,
     PAPER_REGULATION,

@@ -157,7 +157,8 @@ def t42_tasks(
 
 def run_t42_task(task: dict[str, Any]) -> dict[str, Any]:
     """Run one task of :func:`t42_tasks` on a simulated T42; return its record."""
-    from ihmkit.experiments._t42_episode import TrackingReference, run_t42_episode
+    from ihmkit.experiments._t42_episode import run_t42_episode
+    from ihmkit.experiments._t42_results import TrackingReference
     from ihmkit.sim import t42_hand
 
     hand = t42_hand(task["object"], seed=task["seed"])

@@ -7,7 +7,8 @@
 """
 
 from ihmkit.sim.plants._rigid import RigidObjectPlant
-from ihmkit.sim.plants._t42 import T42_OBJECTS, T42Geometry, T42Object, T42Plant, t42_object
+from ihmkit.sim.plants._t42 import T42Plant
+from ihmkit.sim.plants._t42_objects import T42_OBJECTS, T42Geometry, T42Object, t42_object
 
 __all__ = [
     "RigidObjectPlant",
