@@ -11,6 +11,8 @@ real hand, unchanged. Sweeps run on any :class:`concurrent.futures.Executor`.
 ``local_executor``     a process pool for ``--jobs N``
 ``run_pivot_episode``  one gravity-pivoting episode (sliding mode or PI) on any hand
 ``pivot_tasks`` ...    the paper's three tools as sweep tasks, their runner, their plots
+``run_t42_episode``    one T42 visual-servoing episode (regulation or tracking)
+``t42_tasks``          the T42 paper's experiments as sweep tasks (``run_t42_task``)
 =====================  ================================================================
 """
 
@@ -28,6 +30,24 @@ from ihmkit.experiments._sweep import (
     summarize,
     task_seeds,
 )
+from ihmkit.experiments._t42_control import T42Controller, T42ControlOptions
+from ihmkit.experiments._t42_episode import run_t42_episode
+from ihmkit.experiments._t42_plots import plot_t42_runs
+from ihmkit.experiments._t42_probe import probe_pmp_gains
+from ihmkit.experiments._t42_results import SetPointResult, T42EpisodeResult, TrackingReference
+from ihmkit.experiments._t42_study import (
+    PAPER_ADAPTIVE,
+    PAPER_REGULATION,
+    PAPER_SETTLING,
+    PAPER_TABLE_I,
+    SET_POINTS_XTHETA,
+    SET_POINTS_XY,
+    SET_POINTS_YTHETA,
+    T42_CASES,
+    TRACKING_POSITIONS,
+    run_t42_task,
+    t42_tasks,
+)
 
 __all__ = [
     "SweepResult",
@@ -41,4 +61,23 @@ __all__ = [
     "pivot_tasks",
     "run_pivot_task",
     "plot_pivot_run",
+    "run_t42_episode",
+    "probe_pmp_gains",
+    "TrackingReference",
+    "T42EpisodeResult",
+    "SetPointResult",
+    "T42ControlOptions",
+    "T42Controller",
+    "t42_tasks",
+    "run_t42_task",
+    "plot_t42_runs",
+    "T42_CASES",
+    "SET_POINTS_XY",
+    "SET_POINTS_XTHETA",
+    "SET_POINTS_YTHETA",
+    "TRACKING_POSITIONS",
+    "PAPER_REGULATION",
+    "PAPER_SETTLING",
+    "PAPER_ADAPTIVE",
+    "PAPER_TABLE_I",
 ]

@@ -62,6 +62,10 @@ class FakeMotor:
         packet has reached it for this long, so a dead host or an unplugged adapter
         stops the motor. The next write that reaches it re-arms it (a simplification
         of the real reset by writing 0). None: no watchdog.
+    modes : tuple of OperatingMode, optional
+        The modes the servo has (None: all). The servo starts in the first one, other
+        modes are refused, and goal currents are refused without a current mode (an
+        RX servo on Protocol 1.0: ``(OperatingMode.POSITION,)``).
     min_position, max_position, max_velocity, max_current : float, optional
         Deprecated names of ``position_limits``, ``velocity_limit`` and
         ``current_limit`` (DeprecationWarning); removed in the next release.
@@ -75,6 +79,7 @@ class FakeMotor:
     time_constant: float
     position: float
     bus_watchdog: float | None
+    modes: tuple[OperatingMode, ...] | None
 
     def __init__(
         self,
@@ -87,6 +92,7 @@ class FakeMotor:
         time_constant: float = 0.05,
         position: float = 0.0,
         bus_watchdog: float | None = None,
+        modes: tuple[OperatingMode, ...] | None = None,
         **deprecated: float,
     ) -> None:
         unknown = sorted(set(deprecated) - set(_DEPRECATED_FIELDS))
@@ -143,6 +149,13 @@ class FakeMotor:
             object.__setattr__(self, field_name, value)
         object.__setattr__(self, "position", position)
         object.__setattr__(self, "bus_watchdog", bus_watchdog)
+        if modes is not None:
+            modes = tuple(modes)
+            if not modes or not all(isinstance(m, OperatingMode) for m in modes):
+                raise ConfigurationError(
+                    f"motor {name!r}: modes must be OperatingMode members, got {modes!r}"
+                )
+        object.__setattr__(self, "modes", modes)
 
     @property
     def max_velocity(self) -> float:
@@ -176,7 +189,7 @@ class _Servo:
         self.goal_position = cfg.position
         self.goal_velocity = 0.0
         self.goal_current = cfg.current_limit
-        self.mode = OperatingMode.CURRENT_BASED_POSITION
+        self.mode = OperatingMode.CURRENT_BASED_POSITION if cfg.modes is None else cfg.modes[0]
         self.torque = False
         self.error_code = 0
         self.since_contact = 0.0
@@ -377,6 +390,14 @@ class FakeServoBus(_Clocked):
         checked = self._checked_goals(
             goals, "goal current", lambda c: (-c.current_limit, c.current_limit)
         )
+        current_modes = {OperatingMode.CURRENT, OperatingMode.CURRENT_BASED_POSITION}
+        none = [
+            n
+            for n in checked
+            if (m := self._servos[n].cfg.modes) is not None and not set(m) & current_modes
+        ]
+        if none:  # as an RX servo: no current control
+            raise ConfigurationError(f"motors without current control: {', '.join(none)}")
         for n, v in checked.items():
             mode = self._servos[n].mode
             if v < 0.0 and mode is not OperatingMode.CURRENT:
@@ -399,8 +420,13 @@ class FakeServoBus(_Clocked):
         (name,) = self._select([name])
         if not isinstance(mode, OperatingMode):
             raise ConfigurationError(f"mode must be an OperatingMode, got {mode!r}")
-        self._begin("set_operating_mode", "write", (name,))
         servo = self._servos[name]
+        if servo.cfg.modes is not None and mode not in servo.cfg.modes:
+            have = ", ".join(m.value for m in servo.cfg.modes)
+            raise ConfigurationError(
+                f"motor {name!r} (id {servo.cfg.id}) has no {mode.value} mode; it has {have}"
+            )
+        self._begin("set_operating_mode", "write", (name,))
         if mode is not servo.mode and mode in _POSITION_MODES:
             servo.goal_position = servo.position  # a real mode switch resets the goal
         if mode is not servo.mode and mode is OperatingMode.CURRENT_BASED_POSITION:
