@@ -45,6 +45,8 @@ class LoopResult:
         ticks back to back; ``ticks + skipped`` is the scheduled number).
     max_lateness : float
         Largest delay of a tick behind its schedule, s.
+    stopped : bool
+        True when ``stop`` ended the loop before its duration.
     """
 
     ticks: int
@@ -53,6 +55,7 @@ class LoopResult:
     overruns: int
     skipped: int
     max_lateness: float
+    stopped: bool = False
 
 
 def run_loop(
@@ -66,6 +69,7 @@ def run_loop(
     guard: SafeStateGuard | None = None,
     log: RunLog | None = None,
     log_ticks: bool = True,
+    stop: Callable[[], bool] | None = None,
 ) -> LoopResult:
     """Run ``tick_fn(now)`` at ``rate_hz`` for ``duration`` s, failing safe.
 
@@ -89,6 +93,10 @@ def run_loop(
         and a ``loop_end`` record; the guard's ``safe_state`` record comes between.
     log_ticks : bool
         Log every tick (True) or only faults and the end.
+    stop : callable, optional
+        Asked after each tick; when it returns True the loop ends there, normally
+        (the guard applies its policy, ``loop_end`` says ``stopped``). A controller
+        that reached its goal ends a run this way.
 
     Returns
     -------
@@ -109,6 +117,7 @@ def run_loop(
     overruns = 0
     skipped = 0
     max_lateness = 0.0
+    stopped = False
 
     def write(record: dict[str, Any]) -> None:
         if log is not None and not log.closed:
@@ -142,9 +151,12 @@ def run_loop(
                     if log_ticks:
                         write({"event": "tick", "k": k, "time": now, **(record or {})})
                     k += 1
+                    if stop is not None and stop():
+                        stopped = True
+                        break
                 end = start + n_ticks * period
                 now = float(clock())
-                if now < end:
+                if now < end and not stopped:
                     sleep(end - now)
             except BaseException as err:
                 with contextlib.suppress(Exception):
@@ -170,8 +182,9 @@ def run_loop(
         }
         if error is None:
             end_record["outcome"] = "ok"
+            end_record["stopped"] = stopped
         else:
             end_record.update(outcome="fault", error_type=type(error).__name__, message=str(error))
         with contextlib.suppress(Exception):
             write(end_record)
-    return LoopResult(ticks, start, float(clock()), overruns, skipped, max_lateness)
+    return LoopResult(ticks, start, float(clock()), overruns, skipped, max_lateness, stopped)

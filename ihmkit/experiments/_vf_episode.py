@@ -1,0 +1,468 @@
+"""One VF-hand episode: a method, a goal, a hand given as its devices (VF paper, Sec. 3).
+
+:func:`run_vf_episode` measures the start, refuses an unreachable goal before any
+motion, runs the chosen controller through :func:`ihmkit.hw.loop.run_loop` (watchdog on
+the camera, the end policy applied however the run ends, the run log) and returns a
+:class:`VFEpisodeResult` with the paper's metrics. The hand is anything with ``bus``,
+``friction_board``, ``pose_source``, ``clock`` and ``sleep``:
+:class:`ihmkit.sim.SimulatedHand` with any plant, or a real hand's devices.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+from ihmkit._validation import check_scalar
+from ihmkit.errors import (
+    CommunicationError,
+    ConfigurationError,
+    GraspLostError,
+    HardwareFault,
+    IhmkitError,
+    InfeasibleStateError,
+    NoPathError,
+)
+from ihmkit.experiments._vf_control import (
+    Command,
+    FeedforwardController,
+    HybridController,
+    ServoController,
+    VFControlOptions,
+    snap_to_lattice,
+)
+from ihmkit.experiments._vf_io import VFHandIO, hand_sleep
+from ihmkit.hw.loop import run_loop
+from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog
+from ihmkit.kinematics import VFGrasp
+from ihmkit.servo import measured_state, turn_directions, turn_location
+from ihmkit.state import Finger, FingerSpaceState, Pose2D, wrap_angle
+
+__all__ = ["METHODS", "REASONS", "VFEpisodeResult", "run_vf_episode"]
+
+METHODS = ("planner", "servo", "hybrid")
+REASONS = ("reached", "completed", "timeout", "lost_grasp", "unreachable", "fault")
+_PATH_DEADBAND = 0.001  # m: camera noise is not path (see VFEpisodeResult.path_length_m)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class VFEpisodeResult:
+    """The outcome of one episode, with the VF paper's metrics (Tables 1-4).
+
+    Parameters
+    ----------
+    method : str
+        ``"planner"`` (feedforward), ``"servo"`` or ``"hybrid"``.
+    reached : bool
+        The measured position ended within the tolerance, on the goal's face.
+    reason : str
+        ``reached``; ``completed`` (the feedforward plan ran to its end, outside the
+        tolerance); ``timeout``; ``lost_grasp``; ``unreachable`` (refused before any
+        motion); ``fault`` (a device fault, stale camera, unconfirmed switch, ...).
+    message : str
+        What happened, for a reason other than ``reached``.
+    error_m : float or None
+        Final position error, m, from the mean of the last camera poses (as the paper
+        measured it); None when no pose was measured after the start.
+    orientation_error_rad : float or None
+        Final orientation error of the same poses, rad.
+    face_reached : bool
+        The object ended on the goal's face (the paper's discrete rotation reference).
+    switches : int
+        Friction-mode changes after the first mode (the paper's switching actions).
+    path_length_m : float
+        Length of the measured object path, m, accumulated in steps of at least 1 mm so
+        that camera noise does not count as motion.
+    time_s : float
+        Episode time from the first command to the end, s of the hand's clock.
+    replans : int
+        Hybrid: times it planned again from the measured state.
+    trajectory : ndarray, shape (n, 4)
+        Measured ``[t, x, y, theta]`` at every tick (s, m, m, rad).
+    planned : ndarray, shape (p, 3)
+        The first plan's poses ``[x, y, theta]`` (empty for visual servoing).
+    via_points : ndarray, shape (v, 3)
+        The first plan's via-point poses.
+    start, goal : Pose2D
+        Measured start pose and goal pose.
+    start_state, goal_state : FingerSpaceState or None
+        Both in finger space, with the model.
+    ticks : int
+        Control ticks run.
+    """
+
+    method: str
+    reached: bool
+    reason: str
+    message: str
+    error_m: float | None
+    orientation_error_rad: float | None
+    face_reached: bool
+    switches: int
+    path_length_m: float
+    time_s: float
+    replans: int
+    trajectory: np.ndarray
+    planned: np.ndarray
+    via_points: np.ndarray
+    start: Pose2D | None
+    goal: Pose2D | None
+    start_state: FingerSpaceState | None
+    goal_state: FingerSpaceState | None
+    ticks: int
+    extra: dict = field(default_factory=dict)
+
+    def to_record(self) -> dict[str, Any]:
+        """The JSON-ready run record of ``ihmkit experiment vf --json`` (no trajectory)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            if f.name in ("trajectory", "planned", "via_points", "extra"):
+                continue
+            v = getattr(self, f.name)
+            if isinstance(v, Pose2D):
+                v = [v.x, v.y, v.theta]
+            elif isinstance(v, FingerSpaceState):
+                v = [v.d_left, v.d_right, v.face]
+            out[f.name] = v
+        out.update(self.extra)
+        return out
+
+
+def _goal_of(model: VFGrasp, goal) -> tuple[FingerSpaceState, Pose2D]:
+    if isinstance(goal, FingerSpaceState):
+        for side in Finger:
+            if model.is_feasible(goal, side):
+                return goal, model.pose(goal, side)
+        reasons = "; ".join(f"{s.value}: {model.violation(goal, s)}" for s in Finger)
+        raise InfeasibleStateError(f"goal {goal} is outside the model's workspace ({reasons})")
+    if isinstance(goal, Pose2D):
+        errors = []
+        for side in Finger:
+            try:
+                return model.finger_state(goal, side, tol=1e-4), goal
+            except InfeasibleStateError as err:
+                errors.append(str(err))
+        raise InfeasibleStateError(f"goal {goal} is not a grasp of the model: {' / '.join(errors)}")
+    raise ConfigurationError(f"goal must be a Pose2D or a FingerSpaceState, got {goal!r}")
+
+
+def _path_length(xy: np.ndarray) -> float:
+    total, anchor = 0.0, None
+    for p in xy:
+        if anchor is None:
+            anchor = p
+            continue
+        d = float(np.hypot(*(p - anchor)))
+        if d >= _PATH_DEADBAND:
+            total += d
+            anchor = p
+    return total
+
+
+def _open_log(log) -> tuple[RunLog | None, bool]:
+    if log is None or isinstance(log, RunLog):
+        return log, False
+    if isinstance(log, str | os.PathLike):
+        return RunLog(log), True
+    raise ConfigurationError(f"log must be a path, a RunLog or None, got {log!r}")
+
+
+def run_vf_episode(
+    hand,
+    model: VFGrasp,
+    goal,
+    method: str = "hybrid",
+    *,
+    options: VFControlOptions | None = None,
+    planner=None,
+    rate_hz: float = 30.0,
+    timeout: float = 120.0,
+    max_pose_age: float = 0.25,
+    push_current: float = 0.48,
+    epsilon: float = 2.0,
+    beta: float = 0.1,
+    end_policy: EndPolicy | str = EndPolicy.HOLD,
+    hold_current: float | None = 0.5,
+    log=None,
+    log_ticks: bool = True,
+    left: str = "left",
+    right: str = "right",
+    **control,
+) -> VFEpisodeResult:
+    """Run one VF paper method to one goal on a hand given as its devices.
+
+    Parameters
+    ----------
+    hand : object
+        Has ``bus``, ``friction_board``, ``pose_source``, ``clock`` and ``sleep``
+        (:class:`ihmkit.sim.SimulatedHand`, or a real hand's bundle).
+    model : VFGrasp
+        The controller's model of hand and object (it may differ from the hand).
+    goal : Pose2D or FingerSpaceState
+        Where the object should end.
+    method : str
+        ``"planner"`` (feedforward), ``"servo"`` (visual servoing) or ``"hybrid"``.
+    options : VFControlOptions, optional
+        Controller parameters; single ones may be given as keywords instead
+        (``gain=0.4, tolerance=0.004``).
+    planner : VFPlanner, optional
+        A planner for ``model`` to reuse (built once per model otherwise).
+    rate_hz : float
+        Control rate, Hz (the camera gives 30 frames per second).
+    timeout : float
+        Longest episode, s of the hand's clock.
+    max_pose_age : float
+        Oldest camera pose accepted; the watchdog trips at twice this, s.
+    push_current : float
+        Current of the finger that follows in current mode, A.
+    epsilon, beta : float
+        Planner weights (Eqs. 4-6 of the VF paper).
+    end_policy, hold_current
+        The hand's end state (:class:`~ihmkit.hw.safety.EndPolicy`), however the run ends.
+    log : str, path or RunLog, optional
+        Run log (JSON lines): config, start, every tick, the end policy, the result.
+    log_ticks : bool
+        Log every tick (True) or only the episode's events.
+    left, right : str
+        The fingers' servo names.
+
+    Returns
+    -------
+    VFEpisodeResult
+        Always, with a ``reason``; only ``KeyboardInterrupt`` and programming errors
+        propagate (after the end policy and the log).
+    """
+    if method not in METHODS:
+        raise ConfigurationError(f"method must be one of {METHODS}, got {method!r}")
+    if not isinstance(model, VFGrasp):
+        raise ConfigurationError(f"model must be a VFGrasp, got {model!r}")
+    opts = options if options is not None else VFControlOptions()
+    if control:
+        unknown = sorted(set(control) - {f.name for f in fields(VFControlOptions)})
+        if unknown:
+            raise ConfigurationError(f"unknown options {unknown}")
+        opts = replace(opts, **control)
+    rate_hz = check_scalar("rate_hz", rate_hz, positive=True)
+    timeout = check_scalar("timeout", timeout, positive=True)
+    max_pose_age = check_scalar("max_pose_age", max_pose_age, positive=True)
+    policy = EndPolicy(end_policy)
+    clock, sleep = hand.clock, hand_sleep(hand)
+    run_log, owned = _open_log(log)
+    watchdog = Watchdog(2.0 * max_pose_age, clock=clock, name="object pose")
+    io = VFHandIO(
+        hand,
+        model.hand,
+        watchdog,
+        left=left,
+        right=right,
+        push_current=push_current,
+        max_pose_age=max_pose_age,
+    )
+    dt = 1.0 / rate_hz
+    traj: list[tuple[float, float, float, float]] = []
+    phases: list[str] = []
+    info: dict[str, Any] = {"reason": None, "message": "", "plan": None, "controller": None}
+
+    def write(record: dict) -> None:
+        if run_log is not None and not run_log.closed:
+            run_log.write(record)
+
+    guard = SafeStateGuard(
+        hand.bus, policy, log=run_log, hold_current=hold_current, clock=clock, sleep=sleep
+    )
+    start_pose = start_state = goal_state = goal_pose = None
+    t_start = float(clock())
+    ticks = 0
+    try:
+        write(
+            {
+                "event": "config",
+                "method": method,
+                "object": model.polygon.name,
+                "goal": goal,
+                "rate_hz": rate_hz,
+                "timeout": timeout,
+                "options": opts,
+            }
+        )
+        # -- the goal and the start, before any motion ----------------------------------
+        try:
+            goal_state, goal_pose = _goal_of(model, goal)
+        except InfeasibleStateError as err:
+            return _refused(method, str(err), write, goal if isinstance(goal, Pose2D) else None)
+        m0 = io.measure()
+        start_pose = m0.pose
+        start_state = measured_state(model, m0.pose, m0.theta_left, m0.theta_right, Finger.LEFT)
+        write({"event": "start", "pose": start_pose, "state": start_state, "goal_pose": goal_pose})
+        try:
+            controller = _controller(
+                method, model, goal_state, goal_pose, opts, dt, start_state, planner, epsilon, beta
+            )
+        except (NoPathError, InfeasibleStateError) as err:
+            return _refused(method, str(err), write, goal_pose, start_pose, start_state, goal_state)
+        info["controller"] = controller
+        info["plan"] = getattr(controller, "plan", None)
+        t_start = float(clock())
+
+        def tick(now: float) -> dict:
+            m = io.measure()
+            cmd: Command = controller.step(m, io)
+            if io.mode != cmd.mode:
+                io.set_mode(cmd.mode)
+                m = io.measure()  # the switch took time: feed the watchdog again
+            if cmd.done is None:
+                if cmd.target is not None:
+                    io.drive_towards(cmd.target, cmd.max_step)
+                elif cmd.step:
+                    io.drive(cmd.step)
+            else:
+                info["reason"] = cmd.done
+            traj.append((m.time, m.pose.x, m.pose.y, m.pose.theta))
+            phases.append(cmd.phase)
+            return {
+                "pose": m.pose,
+                "fingers": [m.theta_left, m.theta_right],
+                "mode": str(io.mode),
+                "goal_angle": io.goal,
+                "phase": cmd.phase,
+            }
+
+        try:
+            try:
+                # goals at the present angles first: torque must not pull a finger anywhere
+                hand.bus.write_goal_positions({left: m0.theta_left, right: m0.theta_right})
+                hand.bus.set_torque(True, [left, right])
+            except BaseException as err:
+                write({"event": "fault", "error_type": type(err).__name__, "message": str(err)})
+                with contextlib.suppress(Exception):
+                    guard.apply("enabling torque failed")
+                raise
+            loop = run_loop(
+                tick,
+                rate_hz=rate_hz,
+                duration=timeout,
+                clock=clock,
+                sleep=sleep,
+                watchdog=watchdog,
+                guard=guard,
+                log=run_log,
+                log_ticks=log_ticks,
+                stop=lambda: info["reason"] is not None,
+            )
+            ticks = loop.ticks
+            if info["reason"] is None:
+                info["reason"] = "timeout"
+                info["message"] = f"not reached within {timeout:g} s"
+        except GraspLostError as err:
+            info["reason"], info["message"] = "lost_grasp", f"{type(err).__name__}: {err}"
+        except (HardwareFault, CommunicationError, IhmkitError) as err:
+            info["reason"], info["message"] = "fault", f"{type(err).__name__}: {err}"
+        ticks = ticks or len(traj)
+        result = _result(
+            method, info, traj, model, goal_pose, goal_state, start_pose, start_state,
+            float(clock()) - t_start, io, ticks, opts,
+        )  # fmt: skip
+        write({"event": "result", **result.to_record()})
+        return result
+    finally:
+        if owned and run_log is not None:
+            with contextlib.suppress(Exception):
+                run_log.close()
+
+
+def _controller(method, model, goal_state, goal_pose, opts, dt, start, planner, eps, beta):
+    """Build the method's controller; raises NoPathError/InfeasibleStateError if the goal
+    is unreachable from the measured start."""
+    if method == "servo":
+        face = start.face
+        for turn in turn_directions(model.n_faces, face, goal_state.face):
+            # one location per face on the way: raises when a turn is nowhere feasible
+            loc = turn_location(model, FingerSpaceState(start.d_left, start.d_right, face), turn)
+            face = (face - 1) % model.n_faces if turn.value == "cw" else (face + 1) % model.n_faces
+            del loc
+        return ServoController(model, goal_state, goal_pose, opts, dt)
+    if planner is None:
+        from ihmkit.search import VFPlanner
+
+        planner = VFPlanner(model, snap_rotations=True)
+    snapped_goal = snap_to_lattice(planner, goal_state)
+    plan = planner.plan(snap_to_lattice(planner, start), snapped_goal, epsilon=eps, beta=beta)
+    if method == "planner":
+        return FeedforwardController(model, goal_state, goal_pose, opts, dt, plan)
+    return HybridController(model, goal_state, goal_pose, opts, dt, plan, planner)
+
+
+def _refused(method, message, write, goal_pose=None, start=None, start_state=None, goal_state=None):
+    result = VFEpisodeResult(
+        method=method, reached=False, reason="unreachable", message=message, error_m=None,
+        orientation_error_rad=None, face_reached=False, switches=0, path_length_m=0.0,
+        time_s=0.0, replans=0, trajectory=np.zeros((0, 4)), planned=np.zeros((0, 3)),
+        via_points=np.zeros((0, 3)), start=start, goal=goal_pose, start_state=start_state,
+        goal_state=goal_state, ticks=0,
+    )  # fmt: skip
+    write({"event": "result", **result.to_record()})
+    return result
+
+
+def _result(method, info, traj, model, goal_pose, goal_state, start_pose, start_state,
+            time_s, io, ticks, opts) -> VFEpisodeResult:  # fmt: skip
+    arr = np.array(traj, dtype=float).reshape(-1, 4)
+    error = orient = None
+    face_ok = False
+    if len(arr) and goal_pose is not None:
+        tail = arr[-max(1, min(len(arr), 5)) :]
+        x, y = float(tail[:, 1].mean()), float(tail[:, 2].mean())
+        th = float(np.angle(np.exp(1j * tail[:, 3]).mean()))
+        error = math.hypot(x - goal_pose.x, y - goal_pose.y)
+        orient = abs(wrap_angle(th - goal_pose.theta))
+        last = io.last
+        if last is not None:
+            with contextlib.suppress(InfeasibleStateError):
+                flat = (
+                    Finger.LEFT
+                    if io.mode is None or io.mode.holding_finger is None
+                    else (io.mode.holding_finger)
+                )
+                st = measured_state(model, last.pose, last.theta_left, last.theta_right, flat)
+                face_ok = st.face == goal_state.face
+    reason = info["reason"]
+    reached = reason == "reached"
+    plan = info["plan"]
+    controller = info["controller"]
+    planned = np.array([p.as_array() for p in plan.poses]) if plan is not None else np.zeros((0, 3))
+    vias = (
+        np.array([v.pose.as_array() for v in plan.via_points]).reshape(-1, 3)
+        if plan is not None
+        else np.zeros((0, 3))
+    )
+    extra = {}
+    if plan is not None:
+        extra["plan_switches"] = plan.switches
+        extra["plan_path_length_m"] = plan.path_length_m
+    return VFEpisodeResult(
+        method=method,
+        reached=reached,
+        reason=reason,
+        message=info["message"],
+        error_m=error,
+        orientation_error_rad=orient,
+        face_reached=face_ok,
+        switches=io.switches,
+        path_length_m=_path_length(arr[:, 1:3]) if len(arr) else 0.0,
+        time_s=time_s,
+        replans=getattr(controller, "replans", 0),
+        trajectory=arr,
+        planned=planned,
+        via_points=vias,
+        start=start_pose,
+        goal=goal_pose,
+        start_state=start_state,
+        goal_state=goal_state,
+        ticks=ticks,
+        extra=extra,
+    )

@@ -1,0 +1,201 @@
+"""A VF hand seen through its hardware interfaces: measure, switch modes, drive a finger.
+
+:class:`VFHandIO` is the only place the VF controllers touch devices. It reads the
+finger angles (servo bus, rad) and the object pose (pose source), feeds the watchdog
+with the camera's time stamps, switches the friction surfaces (raising before
+lowering, so the object is never on {low, low}) and the servo modes the lab used
+(REFERENCE.md section 1: the holding finger position-controlled and moving, the other
+pushing in current mode to keep contact), and moves the driven finger's goal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ihmkit._validation import check_scalar
+from ihmkit.errors import ConfigurationError
+from ihmkit.hw.interfaces import OperatingMode
+from ihmkit.hw.safety import Watchdog
+from ihmkit.kinematics import VFHand
+from ihmkit.state import Finger, Friction, FrictionMode, Pose2D
+
+__all__ = ["Measurement", "VFHandIO", "driver_of", "hand_sleep"]
+
+
+@dataclass(frozen=True, slots=True)
+class Measurement:
+    """What a VF controller measures at one tick (never the plant's truth).
+
+    Parameters
+    ----------
+    time : float
+        Clock time of the tick, s.
+    pose : Pose2D
+        The camera's latest object pose in the hand frame.
+    stamp : float
+        When the camera saw it, s.
+    theta_left, theta_right : float
+        Finger angles read from the servos, rad.
+    """
+
+    time: float
+    pose: Pose2D
+    stamp: float
+    theta_left: float
+    theta_right: float
+
+
+def hand_sleep(hand):
+    """The hand's ``sleep``; a hand without one may carry it on its clock (``SimClock``)."""
+    sleep = getattr(hand, "sleep", None) or getattr(hand.clock, "sleep", None)
+    if not callable(sleep):
+        raise ConfigurationError("the hand needs a 'sleep' (or a clock with a sleep method)")
+    return sleep
+
+
+def driver_of(mode: FrictionMode) -> Finger:
+    """The position-controlled finger of a mode: the holding finger while sliding, the
+    left finger while rotating."""
+    holding = mode.holding_finger
+    return Finger.LEFT if holding is None else holding
+
+
+class VFHandIO:
+    """Measurements and commands of a VF hand through its devices.
+
+    Parameters
+    ----------
+    hand : object
+        Has ``bus`` (:class:`~ihmkit.hw.interfaces.ServoBus`), ``friction_board``,
+        ``pose_source``, ``clock`` and ``sleep``.
+    geometry : VFHand
+        The model's hand geometry (finger limits for the driven finger's goals).
+    watchdog : Watchdog
+        Fed with each fresh camera stamp.
+    left, right : str
+        Servo names of the two fingers.
+    push_current : float
+        Current of the finger that follows in current mode, A (the lab pushed with
+        about 15 % of the current limit, 0.48 A on an XM430-W350).
+    max_pose_age : float
+        Oldest camera pose accepted, s.
+    """
+
+    def __init__(
+        self,
+        hand,
+        geometry: VFHand,
+        watchdog: Watchdog,
+        *,
+        left: str = "left",
+        right: str = "right",
+        push_current: float = 0.48,
+        max_pose_age: float = 0.25,
+    ) -> None:
+        for attr in ("bus", "friction_board", "pose_source", "clock"):
+            if getattr(hand, attr, None) is None:
+                raise ConfigurationError(f"the hand needs a {attr!r} (bus, friction_board, ...)")
+        hand_sleep(hand)
+        if left not in hand.bus.motor_names or right not in hand.bus.motor_names:
+            raise ConfigurationError(
+                f"servos {left!r} and {right!r} must be on the bus, which has "
+                f"{list(hand.bus.motor_names)}"
+            )
+        self.hand = hand
+        self.bus = hand.bus
+        self.board = hand.friction_board
+        self.source = hand.pose_source
+        self.clock = hand.clock
+        self.geometry = geometry
+        self.watchdog = watchdog
+        self.names = {Finger.LEFT: left, Finger.RIGHT: right}
+        self.push_current = check_scalar("push_current", push_current, positive=True)
+        self.max_pose_age = check_scalar("max_pose_age", max_pose_age, positive=True)
+        self.mode: FrictionMode | None = None
+        self.switches = 0  # friction-mode changes after the first mode was set
+        self.goal: float | None = None  # the driven finger's goal, rad
+        self.last: Measurement | None = None
+
+    # -- measuring ---------------------------------------------------------------------
+    def measure(self) -> Measurement:
+        """Read both finger angles and the latest camera pose; feed the watchdog."""
+        names = self.names
+        positions = self.bus.read_positions([names[Finger.LEFT], names[Finger.RIGHT]])
+        stamped = self.source.latest(self.max_pose_age)
+        self.watchdog.feed(stamped.stamp)
+        self.last = Measurement(
+            float(self.clock()),
+            stamped.pose,
+            float(stamped.stamp),
+            float(positions[names[Finger.LEFT]]),
+            float(positions[names[Finger.RIGHT]]),
+        )
+        return self.last
+
+    def angle(self, finger: Finger, m: Measurement | None = None) -> float:
+        m = m if m is not None else self.last
+        assert m is not None
+        return m.theta_left if finger is Finger.LEFT else m.theta_right
+
+    # -- commanding --------------------------------------------------------------------
+    def set_mode(self, mode: FrictionMode) -> None:
+        """Switch the surfaces (high before low), then the servo modes of ``mode``.
+
+        While the surfaces move both fingers hold their angles in position control;
+        then the driven finger stays there and the other finger pushes towards the
+        object in current mode.
+        """
+        if not mode.is_useful:
+            raise ConfigurationError(f"{mode} holds nothing; use one of the three VF modes")
+        driver = driver_of(mode)
+        follower = driver.other
+        dn, fn = self.names[driver], self.names[follower]
+        if mode != self.mode:
+            # Both fingers hold where they are while the surfaces move, so the transient
+            # {high, high} of a switch does not turn the object.
+            here = self.bus.read_positions([dn, fn])
+            for name in (dn, fn):
+                self.bus.write_goal_positions({name: here[name]})
+                self.bus.set_operating_mode(name, OperatingMode.POSITION)
+                self.bus.write_goal_positions({name: here[name]})
+            wanted = {Finger.LEFT: mode.left, Finger.RIGHT: mode.right}
+            for finger in sorted(wanted, key=lambda f: wanted[f] is not Friction.HIGH):
+                self.board.set_friction(finger, wanted[finger])
+        here = self.bus.read_positions([dn])[dn]
+        self.bus.write_goal_positions({dn: here})
+        self.bus.set_operating_mode(fn, OperatingMode.CURRENT)
+        # Inward: the left finger closes by turning clockwise (angle down), the right one
+        # counter-clockwise (angle up).
+        push = -self.push_current if follower is Finger.LEFT else self.push_current
+        self.bus.write_goal_currents({fn: push})
+        if self.mode is not None and mode != self.mode:
+            self.switches += 1
+        self.mode = mode
+        self.goal = float(here)
+
+    def _limits(self, finger: Finger) -> tuple[float, float]:
+        h = self.geometry
+        return h.theta_left_limits if finger is Finger.LEFT else h.theta_right_limits
+
+    def drive(self, step: float) -> float:
+        """Move the driven finger's goal by ``step`` rad (within the finger's limits)."""
+        assert self.mode is not None and self.goal is not None
+        finger = driver_of(self.mode)
+        lo, hi = self._limits(finger)
+        self.goal = min(hi, max(lo, self.goal + step))
+        name = self.names[finger]
+        self.bus.write_goal_positions({name: self.goal})
+        return self.goal
+
+    def drive_towards(self, target: float, max_step: float) -> float:
+        """Move the driven finger's goal towards ``target`` rad by at most ``max_step``."""
+        assert self.goal is not None
+        step = max(-max_step, min(max_step, target - self.goal))
+        return self.drive(step)
+
+    def at_goal(self, tol: float = math.radians(0.5)) -> bool:
+        """True when the driven finger reads within ``tol`` rad of its goal."""
+        if self.mode is None or self.goal is None or self.last is None:
+            return False
+        return abs(self.angle(driver_of(self.mode)) - self.goal) <= tol
