@@ -362,6 +362,12 @@ class FeedforwardController(_Base):
         rotating = via.action.startswith("rotate")
         rate = self.opt.turn_rate if rotating else self.opt.max_rate
         if self._target is None:
+            lo, hi = (
+                self.model.hand.theta_left_limits
+                if driver_of(via.mode) is Finger.LEFT
+                else self.model.hand.theta_right_limits
+            )
+            self._t0 = m.time
             if rotating:
                 delta = turn_drive(self.model, self._prev, _turn_of(via.action))[0]
             else:
@@ -371,8 +377,10 @@ class FeedforwardController(_Base):
                     self.model.finger_angles(via.state, holding)[idx]
                     - self.model.finger_angles(self._prev, holding)[idx]
                 )
-            self._target = io.goal + delta
-        if abs(io.goal - self._target) < 1e-9 and io.at_goal(math.radians(0.3)):
+            self._target = min(hi, max(lo, io.goal + delta))  # a limit ends the segment
+            self._expected = abs(self._target - io.goal) / rate + 2.0
+        stalled = m.time - self._t0 > self._expected
+        if stalled or (abs(io.goal - self._target) < 1e-9 and io.at_goal(math.radians(0.3))):
             self._i += 1
             self._prev = via.state
             self._target = None

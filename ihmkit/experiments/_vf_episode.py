@@ -27,6 +27,7 @@ from ihmkit.errors import (
     IhmkitError,
     InfeasibleStateError,
     NoPathError,
+    StaleFeedbackError,
 )
 from ihmkit.experiments._vf_control import (
     Command,
@@ -41,9 +42,9 @@ from ihmkit.hw.loop import run_loop
 from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog
 from ihmkit.kinematics import VFGrasp
 from ihmkit.servo import measured_state, turn_directions, turn_location
-from ihmkit.state import Finger, FingerSpaceState, Pose2D, wrap_angle
+from ihmkit.state import Finger, FingerSpaceState, FrictionMode, Pose2D, wrap_angle
 
-__all__ = ["METHODS", "REASONS", "VFEpisodeResult", "run_vf_episode"]
+__all__ = ["METHODS", "REASONS", "VFEpisodeResult", "planning_model_planner", "run_vf_episode"]
 
 METHODS = ("planner", "servo", "hybrid")
 REASONS = ("reached", "completed", "timeout", "lost_grasp", "unreachable", "fault")
@@ -192,6 +193,8 @@ def run_vf_episode(
     log_ticks: bool = True,
     left: str = "left",
     right: str = "right",
+    start_wait: float = 1.0,
+    plan_margin: float = 0.003,
     **control,
 ) -> VFEpisodeResult:
     """Run one VF paper method to one goal on a hand given as its devices.
@@ -211,7 +214,8 @@ def run_vf_episode(
         Controller parameters; single ones may be given as keywords instead
         (``gain=0.4, tolerance=0.004``).
     planner : VFPlanner, optional
-        A planner for ``model`` to reuse (built once per model otherwise).
+        A planner to reuse (by default one is built on ``model`` shrunk by
+        ``plan_margin``, :func:`planning_model_planner`).
     rate_hz : float
         Control rate, Hz (the camera gives 30 frames per second).
     timeout : float
@@ -230,6 +234,11 @@ def run_vf_episode(
         Log every tick (True) or only the episode's events.
     left, right : str
         The fingers' servo names.
+    start_wait : float
+        How long to wait for the camera's first pose before giving up (a fault), s.
+    plan_margin : float
+        Plans keep this far inside the workspace's edges, m
+        (:func:`planning_model_planner`; ignored when ``planner`` is given).
 
     Returns
     -------
@@ -250,6 +259,7 @@ def run_vf_episode(
     rate_hz = check_scalar("rate_hz", rate_hz, positive=True)
     timeout = check_scalar("timeout", timeout, positive=True)
     max_pose_age = check_scalar("max_pose_age", max_pose_age, positive=True)
+    start_wait = check_scalar("start_wait", start_wait, nonnegative=True)
     policy = EndPolicy(end_policy)
     clock, sleep = hand.clock, hand_sleep(hand)
     run_log, owned = _open_log(log)
@@ -295,14 +305,24 @@ def run_vf_episode(
             goal_state, goal_pose = _goal_of(model, goal)
         except InfeasibleStateError as err:
             return _refused(method, str(err), write, goal if isinstance(goal, Pose2D) else None)
-        m0 = io.measure()
+        try:
+            m0 = _first_measurement(io, sleep, start_wait)
+            surfaces = hand.friction_board.read_friction()
+        except IhmkitError as err:
+            message = f"{type(err).__name__}: {err}"
+            write({"event": "fault", "message": message})
+            result = _refused(method, message, write, goal_pose, reason="fault")
+            return result
+        holding = FrictionMode(surfaces[Finger.LEFT], surfaces[Finger.RIGHT]).holding_finger
+        flat = Finger.LEFT if holding is None else holding
         start_pose = m0.pose
-        start_state = measured_state(model, m0.pose, m0.theta_left, m0.theta_right, Finger.LEFT)
+        start_state = measured_state(model, m0.pose, m0.theta_left, m0.theta_right, flat)
         write({"event": "start", "pose": start_pose, "state": start_state, "goal_pose": goal_pose})
         try:
             controller = _controller(
-                method, model, goal_state, goal_pose, opts, dt, start_state, planner, epsilon, beta
-            )
+                method, model, goal_state, goal_pose, opts, dt, start_state, planner, epsilon,
+                beta, plan_margin,
+            )  # fmt: skip
         except (NoPathError, InfeasibleStateError) as err:
             return _refused(method, str(err), write, goal_pose, start_pose, start_state, goal_state)
         info["controller"] = controller
@@ -375,7 +395,30 @@ def run_vf_episode(
                 run_log.close()
 
 
-def _controller(method, model, goal_state, goal_pose, opts, dt, start, planner, eps, beta):
+def planning_model_planner(model: VFGrasp, margin: float = 0.003):
+    """A :class:`~ihmkit.search.VFPlanner` on the model with the workspace shrunk by
+    ``margin``: contacts ``margin`` m inside the contact range and the finger limits
+    ``margin / 0.1 m`` rad inside theirs, so that a plan never runs along the very edge
+    where a hand that is not the model loses the object."""
+    from dataclasses import replace as _replace
+
+    from ihmkit.search import VFPlanner
+
+    margin = check_scalar("plan_margin", margin, nonnegative=True)
+    h = model.hand
+    lo, hi = h.contact_range
+    dth = margin / 0.1
+    inner = _replace(
+        h,
+        contact_range=(lo + margin, hi - margin),
+        theta_left_limits=(h.theta_left_limits[0], h.theta_left_limits[1] - dth),
+        theta_right_limits=(h.theta_right_limits[0] + dth, h.theta_right_limits[1]),
+    )
+    return VFPlanner(VFGrasp(inner, model.polygon), snap_rotations=True)
+
+
+def _controller(method, model, goal_state, goal_pose, opts, dt, start, planner, eps, beta,
+                plan_margin):  # fmt: skip
     """Build the method's controller; raises NoPathError/InfeasibleStateError if the goal
     is unreachable from the measured start."""
     if method == "servo":
@@ -387,9 +430,7 @@ def _controller(method, model, goal_state, goal_pose, opts, dt, start, planner, 
             del loc
         return ServoController(model, goal_state, goal_pose, opts, dt)
     if planner is None:
-        from ihmkit.search import VFPlanner
-
-        planner = VFPlanner(model, snap_rotations=True)
+        planner = planning_model_planner(model, plan_margin)
     snapped_goal = snap_to_lattice(planner, goal_state)
     plan = planner.plan(snap_to_lattice(planner, start), snapped_goal, epsilon=eps, beta=beta)
     if method == "planner":
@@ -397,9 +438,23 @@ def _controller(method, model, goal_state, goal_pose, opts, dt, start, planner, 
     return HybridController(model, goal_state, goal_pose, opts, dt, plan, planner)
 
 
-def _refused(method, message, write, goal_pose=None, start=None, start_state=None, goal_state=None):
+def _first_measurement(io: VFHandIO, sleep, wait: float):
+    """The first fresh camera pose and finger angles, waiting up to ``wait`` s for the
+    camera's first frame (its latency); raises what the last try raised."""
+    deadline = float(io.clock()) + wait
+    while True:
+        try:
+            return io.measure()
+        except StaleFeedbackError:
+            if float(io.clock()) >= deadline:
+                raise
+            sleep(0.01)
+
+
+def _refused(method, message, write, goal_pose=None, start=None, start_state=None,
+             goal_state=None, reason="unreachable"):  # fmt: skip
     result = VFEpisodeResult(
-        method=method, reached=False, reason="unreachable", message=message, error_m=None,
+        method=method, reached=False, reason=reason, message=message, error_m=None,
         orientation_error_rad=None, face_reached=False, switches=0, path_length_m=0.0,
         time_s=0.0, replans=0, trajectory=np.zeros((0, 4)), planned=np.zeros((0, 3)),
         via_points=np.zeros((0, 3)), start=start, goal=goal_pose, start_state=start_state,

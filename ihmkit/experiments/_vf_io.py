@@ -159,9 +159,16 @@ class VFHandIO:
                 self.bus.write_goal_positions({name: here[name]})
                 self.bus.set_operating_mode(name, OperatingMode.POSITION)
                 self.bus.write_goal_positions({name: here[name]})
-            wanted = {Finger.LEFT: mode.left, Finger.RIGHT: mode.right}
-            for finger in sorted(wanted, key=lambda f: wanted[f] is not Friction.HIGH):
-                self.board.set_friction(finger, wanted[finger])
+            steps = [mode]
+            if mode == FrictionMode.ROTATE and self.mode == FrictionMode.SLIDE_ON_LEFT:
+                # A turn starts from the object flat on the left finger (the kinematics'
+                # rotation); coming from a slide on the left finger it lies flat on the
+                # right one, so it is first re-seated on the left by {high, low}.
+                steps.insert(0, FrictionMode.SLIDE_ON_RIGHT)
+            for step in steps:
+                wanted = {Finger.LEFT: step.left, Finger.RIGHT: step.right}
+                for finger in sorted(wanted, key=lambda f: wanted[f] is not Friction.HIGH):
+                    self.board.set_friction(finger, wanted[finger])
         here = self.bus.read_positions([dn])[dn]
         self.bus.write_goal_positions({dn: here})
         self.bus.set_operating_mode(fn, OperatingMode.CURRENT)
