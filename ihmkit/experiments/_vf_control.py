@@ -83,6 +83,8 @@ class VFControlOptions:
         Ticks within ``tolerance`` before the goal counts as reached.
     edge_margin : float
         Keep the sliding contact this far inside the contact range, m.
+    limit_margin : float
+        No slide moves a finger closer than this to its angle limit, rad.
     lost_margin : float
         A contact measured this far outside the contact range means the grasp is lost, m.
     turn_timeout : float
@@ -107,9 +109,10 @@ class VFControlOptions:
     max_replans: int = 5
     settle_ticks: int = 5
     edge_margin: float = 0.003
+    limit_margin: float = math.radians(4.0)
     lost_margin: float = 0.015
     turn_timeout: float = 15.0
-    land_tolerance: float = math.radians(4.0)
+    land_tolerance: float = math.radians(1.5)
 
     def __post_init__(self) -> None:
         for name in (
@@ -122,6 +125,7 @@ class VFControlOptions:
             "via_tolerance",
             "replan_bound",
             "lost_margin",
+            "limit_margin",
             "turn_timeout",
             "land_tolerance",
         ):
@@ -174,6 +178,7 @@ class _Base:
         self.dt = dt
         self._turn: dict | None = None
         self._inside = 0
+        self._locations: dict[tuple[int, Turn], FingerSpaceState] = {}
 
     # -- measuring -----------------------------------------------------------------
     def state_of(self, m: Measurement, io: VFHandIO) -> FingerSpaceState:
@@ -224,13 +229,19 @@ class _Base:
                 f"(left finger at {math.degrees(m.theta_left):.1f} deg, goal "
                 f"{math.degrees(turn['target']):.1f} deg)"
             )
-        landed = False
-        if abs(m.time - turn["t0"]) > 0.0:
+        if self.near_limit(m, turn["target"] - io.goal):
+            self._turn = None  # a finger at its limit: stop here rather than lose the object
+            return None
+        if not turn.get("landed") and m.time > turn["t0"]:
             flat = Finger.LEFT
             state = measured_state(self.model, m.pose, m.theta_left, m.theta_right, flat)
             tilt = face_tilt(self.model, m.pose, m.theta_left, m.theta_right, flat)
-            landed = state.face == turn["face"] and abs(tilt) <= self.opt.land_tolerance
-        if landed or (abs(io.goal - turn["target"]) < 1e-9 and io.at_goal(math.radians(1.0))):
+            if state.face == turn["face"] and abs(tilt) <= self.opt.land_tolerance:
+                # The camera sees the next face (nearly) flat: drive a little further so
+                # that it lies flat, then stop, whatever the model's angle said.
+                turn["landed"] = True
+                turn["target"] = io.goal + math.copysign(self.opt.land_tolerance, turn["delta"])
+        if abs(io.goal - turn["target"]) < 1e-9 and io.at_goal(math.radians(1.0)):
             self._turn = None
             return None
         return Command(
@@ -239,6 +250,45 @@ class _Base:
             max_step=self.opt.turn_rate * self.dt,
             phase="turn",
         )
+
+    def near_limit(self, m: Measurement, direction: float) -> bool:
+        """Is a finger within ``limit_margin`` of the limit it moves towards? (Both
+        fingers turn the same way in a slide and in a turn.)"""
+        if direction == 0.0:
+            return False
+        h, near = self.model.hand, self.opt.limit_margin
+        for (lo, hi), angle in (
+            (h.theta_left_limits, m.theta_left),
+            (h.theta_right_limits, m.theta_right),
+        ):
+            if (direction > 0.0 and angle >= hi - near) or (direction < 0.0 and angle <= lo + near):
+                return True
+        return False
+
+    def location(self, state: FingerSpaceState, turn: Turn) -> FingerSpaceState:
+        """Where this turn is feasible, nearest to where the object first asked (kept
+        per face and direction, so the approach has one target)."""
+        key = (state.face, turn)
+        if key not in self._locations:
+            self._locations[key] = turn_location(
+                self.model, state, turn, margin=2.0 * self.opt.turn_margin
+            )
+        return self._locations[key]
+
+    def turn_or_approach(self, m, io, state: FingerSpaceState, turn: Turn) -> Command:
+        """Turn here if the turn is feasible from the measured state (with margin), or
+        near its location; else servo towards the location (the paper's rotation rule,
+        with the location computed from the kinematics)."""
+        loc = self.location(state, turn)
+        if turn_feasible_here(self.model, state, turn, margin=self.opt.turn_margin) or (
+            _near(state, loc, self.opt.location_tolerance)
+            and rotation_feasible(self.model, state, turn)
+        ):
+            self.start_turn(m, io, state, turn)
+            cmd = self.turn_step(m, io)
+            assert cmd is not None
+            return cmd
+        return self.servo_towards(m, io, state, self.model.pose(loc), "to_turn")
 
     # -- sliding ---------------------------------------------------------------------
     def _blocked(self, step: SlideStep, m: Measurement, state: FingerSpaceState) -> bool:
@@ -251,11 +301,18 @@ class _Base:
         d = state.d_right if step.sliding_on is Finger.RIGHT else state.d_left
         if (along > 0.0 and d >= hi - edge) or (along < 0.0 and d <= lo + edge):
             return True
-        hold_lim = h.theta_left_limits if step.holding is Finger.LEFT else h.theta_right_limits
-        hold = m.theta_left if step.holding is Finger.LEFT else m.theta_right
-        return (step.rate > 0.0 and hold >= hold_lim[1] - 0.01) or (
-            step.rate < 0.0 and hold <= hold_lim[0] + 0.01
-        )
+        # Both fingers turn the same way in a slide (they are nearly parallel): a rate
+        # towards either finger's limit is blocked when that finger is near it.
+        near = self.opt.limit_margin
+        for lo_hi, angle in (
+            (h.theta_left_limits, m.theta_left),
+            (h.theta_right_limits, m.theta_right),
+        ):
+            if (step.rate > 0.0 and angle >= lo_hi[1] - near) or (
+                step.rate < 0.0 and angle <= lo_hi[0] + near
+            ):
+                return True
+        return False
 
     def servo_towards(self, m, io, state, target: Pose2D, phase: str) -> Command:
         """Both sliding Jacobians; the mode closest to the straight line (VF paper)."""
@@ -292,18 +349,6 @@ class _Base:
 class ServoController(_Base):
     """Visual servoing (VF paper, Sec. 2): rotations first, then position correction."""
 
-    def __init__(self, model, goal_state, goal_pose, options, dt) -> None:
-        super().__init__(model, goal_state, goal_pose, options, dt)
-        self._locations: dict[tuple[int, Turn], FingerSpaceState] = {}
-
-    def location(self, state: FingerSpaceState, turn: Turn) -> FingerSpaceState:
-        key = (state.face, turn)
-        if key not in self._locations:  # chosen once per face, from where the object is
-            self._locations[key] = turn_location(
-                self.model, state, turn, margin=2.0 * self.opt.turn_margin
-            )
-        return self._locations[key]
-
     def step(self, m: Measurement, io: VFHandIO) -> Command:
         state = self.state_of(m, io)
         if self.turning:
@@ -312,20 +357,7 @@ class ServoController(_Base):
                 return cmd
         turns = turn_directions(self.model.n_faces, state.face, self.goal_state.face)
         if turns:
-            turn = turns[0]
-            loc = self.location(state, turn)
-            loc_pose = self.model.pose(loc)
-            if turn_feasible_here(self.model, state, turn, margin=self.opt.turn_margin):
-                self.start_turn(m, io, state, turn)
-            elif _near(state, loc, self.opt.location_tolerance) and rotation_feasible(
-                self.model, state, turn
-            ):
-                self.start_turn(m, io, state, turn)
-            else:
-                return self.servo_towards(m, io, state, loc_pose, "to_turn")
-            cmd = self.turn_step(m, io)
-            assert cmd is not None
-            return cmd
+            return self.turn_or_approach(m, io, state, turns[0])
         if self.reached(m, state):
             return Command(io.mode or FrictionMode.ROTATE, done="reached", phase="position")
         return self.servo_towards(m, io, state, self.goal_pose, "position")
@@ -380,7 +412,12 @@ class FeedforwardController(_Base):
             self._target = min(hi, max(lo, io.goal + delta))  # a limit ends the segment
             self._expected = abs(self._target - io.goal) / rate + 2.0
         stalled = m.time - self._t0 > self._expected
-        if stalled or (abs(io.goal - self._target) < 1e-9 and io.at_goal(math.radians(0.3))):
+        at_limit = self.near_limit(m, self._target - io.goal)  # a safety stop, not feedback
+        if (
+            stalled
+            or at_limit
+            or (abs(io.goal - self._target) < 1e-9 and io.at_goal(math.radians(0.3)))
+        ):
             self._i += 1
             self._prev = via.state
             self._target = None
@@ -432,26 +469,15 @@ class HybridController(_Base):
         via = vias[self._i]
         if via.action.startswith("rotate"):
             turn = _turn_of(via.action)
-            planned = self._prev_state
-            if state.face == planned.face and (
-                turn_feasible_here(self.model, state, turn, margin=self.opt.turn_margin)
-                or (
-                    _near(state, planned, self.opt.location_tolerance)
-                    and rotation_feasible(self.model, state, turn)
-                )
-            ):
-                basis = state if self.model.is_feasible(state) else self._prev_state
-                try:
-                    self.start_turn(m, io, basis, turn)
-                except InfeasibleStateError:
-                    self.start_turn(m, io, self._prev_state, turn)
-                cmd = self.turn_step(m, io)
-                assert cmd is not None
-                return cmd
-            if self._replan(m, state):
-                return Command(io.mode or via.mode, phase="replan")
-            self._i = len(vias)  # no plan from here: visual servoing takes over
-            return self._servo.step(m, io)
+            if state.face != self._prev_state.face:  # not the face the plan turns from
+                if self._replan(m, state):
+                    return Command(io.mode or via.mode, phase="replan")
+                self._i = len(vias)  # no plan from here: visual servoing takes over
+                return self._servo.step(m, io)
+            cmd = self.turn_or_approach(m, io, state, turn)
+            if self.turning:
+                self._locations.clear()
+            return cmd
         if self._strayed(m) and self._replan(m, state):
             return Command(io.mode or via.mode, phase="replan")
         sliding_on = via.mode.sliding_finger

@@ -41,13 +41,14 @@ from ihmkit.experiments._vf_io import VFHandIO, hand_sleep
 from ihmkit.hw.loop import run_loop
 from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog
 from ihmkit.kinematics import VFGrasp
-from ihmkit.servo import measured_state, turn_directions, turn_location
+from ihmkit.servo import measured_state, nearest_state, turn_directions, turn_location
 from ihmkit.state import Finger, FingerSpaceState, FrictionMode, Pose2D, wrap_angle
 
 __all__ = ["METHODS", "REASONS", "VFEpisodeResult", "planning_model_planner", "run_vf_episode"]
 
 METHODS = ("planner", "servo", "hybrid")
 REASONS = ("reached", "completed", "timeout", "lost_grasp", "unreachable", "fault")
+_GOAL_MATCH = 0.01  # m: a goal pose this close to one of the model's grasps is that grasp
 _PATH_DEADBAND = 0.001  # m: camera noise is not path (see VFEpisodeResult.path_length_m)
 
 
@@ -142,13 +143,18 @@ def _goal_of(model: VFGrasp, goal) -> tuple[FingerSpaceState, Pose2D]:
         reasons = "; ".join(f"{s.value}: {model.violation(goal, s)}" for s in Finger)
         raise InfeasibleStateError(f"goal {goal} is outside the model's workspace ({reasons})")
     if isinstance(goal, Pose2D):
-        errors = []
         for side in Finger:
-            try:
+            with contextlib.suppress(InfeasibleStateError):
                 return model.finger_state(goal, side, tol=1e-4), goal
-            except InfeasibleStateError as err:
-                errors.append(str(err))
-        raise InfeasibleStateError(f"goal {goal} is not a grasp of the model: {' / '.join(errors)}")
+        # not exactly a grasp of the model (its object is not the real one): the model's
+        # state nearest to it, if it is near
+        state, dist = nearest_state(model, goal)
+        if dist > _GOAL_MATCH:
+            raise InfeasibleStateError(
+                f"goal {goal} is {dist * 100:.1f} cm from any grasp of the model "
+                f"{model.polygon.name} (at most {_GOAL_MATCH * 100:g} cm)"
+            )
+        return state, goal
     raise ConfigurationError(f"goal must be a Pose2D or a FingerSpaceState, got {goal!r}")
 
 
@@ -398,8 +404,8 @@ def run_vf_episode(
 def planning_model_planner(model: VFGrasp, margin: float = 0.003):
     """A :class:`~ihmkit.search.VFPlanner` on the model with the workspace shrunk by
     ``margin``: contacts ``margin`` m inside the contact range and the finger limits
-    ``margin / 0.1 m`` rad inside theirs, so that a plan never runs along the very edge
-    where a hand that is not the model loses the object."""
+    ``margin / 0.1 m`` rad (at least 3 deg) inside theirs, so that a plan never runs
+    along the very edge where a hand that is not the model loses the object."""
     from dataclasses import replace as _replace
 
     from ihmkit.search import VFPlanner
@@ -407,7 +413,7 @@ def planning_model_planner(model: VFGrasp, margin: float = 0.003):
     margin = check_scalar("plan_margin", margin, nonnegative=True)
     h = model.hand
     lo, hi = h.contact_range
-    dth = margin / 0.1
+    dth = max(margin / 0.1, math.radians(3.0))
     inner = _replace(
         h,
         contact_range=(lo + margin, hi - margin),

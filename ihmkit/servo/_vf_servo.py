@@ -25,6 +25,7 @@ from ihmkit.state import Finger, FingerSpaceState, FrictionMode, Pose2D, wrap_an
 __all__ = [
     "SlideStep",
     "measured_state",
+    "nearest_state",
     "face_tilt",
     "choose_slide",
     "split_slides",
@@ -159,6 +160,39 @@ def measured_state(
         cx, cy = pose.x + c * px - s * py, pose.y + s * px + c * py
         d_left = cx * ul[0] + cy * ul[1]
     return FingerSpaceState(max(d_left, _MIN_D), max(d_right, _MIN_D), k)
+
+
+def nearest_state(
+    grasp: VFGrasp,
+    pose: Pose2D,
+    *,
+    flat_on: Finger | str = Finger.LEFT,
+    resolution: float = 0.001,
+    radius_per_rad: float = 0.02,
+) -> tuple[FingerSpaceState, float]:
+    """The model's feasible lattice state whose pose (Eq. (1)) is nearest to ``pose``.
+
+    For a pose that is not exactly a grasp of the model (a goal seen on the real object
+    when the model's object is the wrong size): the distance is the position's plus
+    ``radius_per_rad`` m per rad of orientation. Returns ``(state, distance)``.
+    """
+    if not isinstance(pose, Pose2D):
+        raise InfeasibleStateError(f"pose must be a Pose2D, got {pose!r}")
+    flat_on = Finger(flat_on) if not isinstance(flat_on, Finger) else flat_on
+    res = check_scalar("resolution", resolution, positive=True)
+    w = check_scalar("radius_per_rad", radius_per_rad, nonnegative=True)
+    lo, hi = grasp.hand.contact_range
+    d = lo + res * np.arange(int(math.floor((hi - lo) / res + 1e-9)) + 1)
+    dl, dr = np.meshgrid(d, d, indexing="ij")
+    faces = np.arange(grasp.n_faces)[:, None, None]
+    xyt = grasp.pose_array(dl[None], dr[None], faces, flat_on)
+    dth = np.abs(np.remainder(xyt[..., 2] - pose.theta + math.pi, 2.0 * math.pi) - math.pi)
+    dist = np.hypot(xyt[..., 0] - pose.x, xyt[..., 1] - pose.y) + w * dth
+    dist = np.where(np.isnan(dist), np.inf, dist)
+    k, i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
+    if not np.isfinite(dist[k, i, j]):
+        raise InfeasibleStateError(f"{grasp.polygon.name} has no feasible state at all")
+    return FingerSpaceState(float(d[i]), float(d[j]), int(k)), float(dist[k, i, j])
 
 
 def _xy(name: str, p) -> np.ndarray:
