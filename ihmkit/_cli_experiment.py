@@ -11,7 +11,7 @@ import argparse
 __all__ = ["register"]
 
 # One module per study: ``ihmkit._cli_exp_vf`` (VF hand), ``_cli_exp_t42``, ``_cli_exp_smc``.
-_STUDIES: list[str] = []
+_STUDIES: list[str] = ["ihmkit._cli_exp_vf"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:

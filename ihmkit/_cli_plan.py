@@ -1,8 +1,8 @@
-"""``ihmkit plan`` and ``ihmkit demo``: plan a VF manipulation from the command line."""
+"""``ihmkit plan``: plan a VF manipulation from the command line (``demo`` is in
+:mod:`ihmkit._cli_demo`)."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -216,23 +216,6 @@ def _plot(path, rows):
         plt.close(fig)
 
 
-def _run_demo(args) -> int:
-    """Plan the lab's query on the simulated hand and report it."""
-    ns = argparse.Namespace(**LAB_QUERY, resolution=0.001)
-    planner, start, goal = _setup(ns)
-    plan = planner.plan(start, goal, epsilon=2.0, beta=0.1)
-    if args.json:
-        print(json.dumps(plan.to_dict()))
-        return 0
-    print("ihmkit demo: variable-friction hand, 2 cm square, the lab's planner query")
-    print(
-        f"start {LAB_QUERY['start']}  ->  goal {LAB_QUERY['goal']}  "
-        "(d_L, d_R in m, orientation in deg)"
-    )
-    print(_summary(plan))
-    return 0
-
-
 def register(sub) -> None:
     p = sub.add_parser(
         "plan",
@@ -280,12 +263,3 @@ def register(sub) -> None:
     )
     p.add_argument("--plot", metavar="FILE.png", help="with --compare: draw the four paths")
     p.set_defaults(handler=_run_plan)
-
-    d = sub.add_parser(
-        "demo",
-        help="run the main job on the simulated hand",
-        description="Plan and report the lab's VF manipulation (2 cm square, start "
-        "0.075,0.075,-90 to goal 0.107,0.115,90) on the simulated hand.",
-    )
-    d.add_argument("--json", action="store_true", help="print the plan as JSON")
-    d.set_defaults(handler=_run_demo)

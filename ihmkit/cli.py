@@ -9,7 +9,12 @@ from collections.abc import Callable, Sequence
 __all__ = ["main", "build_parser"]
 
 # Each subcommand module registers itself with ``register(subparsers)``.
-_REGISTRARS: list[str] = ["ihmkit._cli_plan", "ihmkit._cli_experiment", "ihmkit.hw._cli"]
+_REGISTRARS: list[str] = [
+    "ihmkit._cli_demo",
+    "ihmkit._cli_plan",
+    "ihmkit._cli_experiment",
+    "ihmkit.hw._cli",
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

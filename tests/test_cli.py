@@ -29,9 +29,13 @@ def test_every_subcommand_has_help(capsys):
     assert "demo" in capsys.readouterr().out
 
 
-def test_console_script_runs_demo():
+def test_console_script_runs_demo(tmp_path):
     out = subprocess.run(
-        [sys.executable, "-m", "ihmkit.cli", "demo"], capture_output=True, text=True, check=True
+        [sys.executable, "-m", "ihmkit.cli", "demo"],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,  # the demo writes its plot here
     )
     assert "friction switches" in out.stdout and "via points" in out.stdout
 

@@ -503,6 +503,7 @@ def _result(method, info, traj, model, goal_pose, goal_state, start_pose, start_
     )
     extra = {}
     if plan is not None:
+        extra["plan_steps"] = len(plan.actions)
         extra["plan_switches"] = plan.switches
         extra["plan_path_length_m"] = plan.path_length_m
     return VFEpisodeResult(
