@@ -80,6 +80,11 @@ class VFHandIO:
         about 15 % of the current limit, 0.48 A on an XM430-W350).
     max_pose_age : float
         Oldest camera pose accepted, s.
+    reseat_before_turn : bool
+        Going from a slide on the left finger (object flat on the right one) into a
+        turn, pass through {high, low} first so the object lies flat on the left finger
+        when the turn starts, as the kinematics' rotation assumes (costs one surface
+        move, about 0.5 s; not counted as a switching action).
     """
 
     def __init__(
@@ -92,6 +97,7 @@ class VFHandIO:
         right: str = "right",
         push_current: float = 0.48,
         max_pose_age: float = 0.25,
+        reseat_before_turn: bool = True,
     ) -> None:
         for attr in ("bus", "friction_board", "pose_source", "clock"):
             if getattr(hand, attr, None) is None:
@@ -116,6 +122,7 @@ class VFHandIO:
         self.switches = 0  # friction-mode changes after the first mode was set
         self.goal: float | None = None  # the driven finger's goal, rad
         self.last: Measurement | None = None
+        self.reseat = bool(reseat_before_turn)
 
     # -- measuring ---------------------------------------------------------------------
     def measure(self) -> Measurement:
@@ -160,7 +167,11 @@ class VFHandIO:
                 self.bus.set_operating_mode(name, OperatingMode.POSITION)
                 self.bus.write_goal_positions({name: here[name]})
             steps = [mode]
-            if mode == FrictionMode.ROTATE and self.mode == FrictionMode.SLIDE_ON_LEFT:
+            if (
+                self.reseat
+                and mode == FrictionMode.ROTATE
+                and self.mode == FrictionMode.SLIDE_ON_LEFT
+            ):
                 # A turn starts from the object flat on the left finger (the kinematics'
                 # rotation); coming from a slide on the left finger it lies flat on the
                 # right one, so it is first re-seated on the left by {high, low}.

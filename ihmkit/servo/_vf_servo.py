@@ -26,6 +26,7 @@ __all__ = [
     "SlideStep",
     "measured_state",
     "nearest_state",
+    "pad_contact",
     "face_tilt",
     "choose_slide",
     "split_slides",
@@ -160,6 +161,32 @@ def measured_state(
         cx, cy = pose.x + c * px - s * py, pose.y + s * px + c * py
         d_left = cx * ul[0] + cy * ul[1]
     return FingerSpaceState(max(d_left, _MIN_D), max(d_right, _MIN_D), k)
+
+
+def pad_contact(grasp: VFGrasp, pose: Pose2D, finger_angle: float, finger: Finger) -> float:
+    """Where the object touches a finger's pad, from the measured pose: m along the finger.
+
+    The object's vertex nearest to the pad surface (the finger's axis offset by the pad
+    thickness ``f_w``) is the one that touches; its distance along the finger from the
+    joint is returned. Unlike :func:`measured_state`, which takes the model's contact
+    corner, this is the corner that touches on a real hand, where the fingers converge
+    and the far upper corner meets the pad first (REFERENCE.md section 1), up to a face
+    length from the model's.
+    """
+    finger = Finger(finger) if not isinstance(finger, Finger) else finger
+    th = check_scalar("finger_angle", finger_angle, error=InfeasibleStateError)
+    fw, w = grasp.hand.pad_thickness, grasp.hand.palm_width
+    u = np.array([math.cos(th), math.sin(th)])
+    if finger is Finger.LEFT:
+        joint, inward = np.zeros(2), np.array([math.sin(th), -math.cos(th)])
+    else:
+        joint, inward = np.array([w, 0.0]), np.array([-math.sin(th), math.cos(th)])
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    rot = np.array([[c, -s], [s, c]])
+    world = grasp.polygon.vertices @ rot.T + np.array([pose.x, pose.y]) - joint
+    gap = world @ inward - fw
+    k = int(np.argmin(gap))
+    return float(world[k] @ u)
 
 
 def nearest_state(
