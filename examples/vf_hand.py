@@ -55,8 +55,8 @@ class Hand:
 def parse_state(text: str, grasp: VFGrasp, label: str) -> FingerSpaceState:
     try:
         dl, dr, deg = (float(v) for v in text.split(","))
-    except ValueError:
-        raise SystemExit(f"--{label} must be d_left,d_right,orientation_deg, got {text!r}")
+    except ValueError as err:
+        raise SystemExit(f"--{label} must be d_left,d_right,orientation_deg, got {text!r}") from err
     return FingerSpaceState(dl, dr, grasp.face_for_orientation(math.radians(deg)))
 
 

@@ -1,0 +1,182 @@
+"""One VF episode through the hardware interfaces: the three methods, reasons, faults."""
+
+import math
+
+import pytest
+
+from ihmkit.errors import GraspLostError
+from ihmkit.experiments import (
+    REASONS,
+    run_vf_episode,
+    standard_goals,
+    standard_start,
+)
+from ihmkit.hw.fakes import FakeMotor
+from ihmkit.hw.interfaces import OperatingMode
+from ihmkit.hw.safety import read_run_log
+from ihmkit.kinematics import Polygon, VFGrasp, VFHand
+from ihmkit.sim import SimulatedHand, vf_sim_hand
+from ihmkit.sim.plants import VFImperfections
+from ihmkit.state import Finger, FingerSpaceState
+
+from .kinematic_vf_plant import KinematicVFPlant
+
+
+@pytest.fixture(scope="module")
+def grasp():
+    return VFGrasp(VFHand(), Polygon.square(0.025))
+
+
+@pytest.fixture(scope="module")
+def setup(grasp):
+    start = standard_start(grasp)
+    return start, standard_goals(grasp, start)
+
+
+def _log_is_complete(path):
+    records = read_run_log(path, strict=True)
+    events = [r["event"] for r in records]
+    assert events[0] == "config" and events[-1] == "result"
+    return records, events
+
+
+def test_servo_reaches_a_position_goal(grasp, setup, tmp_path):
+    start, goals = setup
+    hand = vf_sim_hand(grasp, start, seed=1)
+    goal = grasp.pose(goals["goal-1"], Finger.LEFT)
+    result = run_vf_episode(hand, grasp, goal, "servo", log=tmp_path / "run.jsonl")
+    assert result.reason == "reached" and result.reached
+    assert result.error_m <= 0.003 + 1e-12
+    assert hand.true_pose.distance_to(goal) < 0.005  # the plant's truth, never seen by it
+    assert result.switches >= 1 and result.path_length_m > 0.0
+    assert result.trajectory.shape[1] == 4 and len(result.trajectory) == result.ticks
+    records, events = _log_is_complete(tmp_path / "run.jsonl")
+    assert "safe_state" in events and "tick" in events
+    loop_end = next(r for r in records if r["event"] == "loop_end")
+    assert loop_end["outcome"] == "ok" and loop_end["stopped"] is True
+    assert records[-1]["reason"] == "reached"
+
+
+def test_hybrid_turns_and_beats_the_open_loop_planner(grasp, setup):
+    start, goals = setup
+    goal = grasp.pose(goals["goal-2"], Finger.LEFT)  # one clockwise turn
+    hybrid = run_vf_episode(vf_sim_hand(grasp, start, seed=2), grasp, goal, "hybrid")
+    planner = run_vf_episode(vf_sim_hand(grasp, start, seed=2), grasp, goal, "planner")
+    assert hybrid.reached and hybrid.face_reached and hybrid.error_m <= 0.003 + 1e-12
+    assert planner.reason in ("reached", "completed")
+    assert planner.switches == planner.extra["plan_switches"]  # open loop: the plan's
+    assert hybrid.switches >= planner.switches
+    assert hybrid.replans >= 0 and len(hybrid.via_points) == len(planner.via_points)
+
+
+def test_planner_runs_open_loop_on_a_perfect_hand(grasp, setup):
+    start, goals = setup
+    hand = vf_sim_hand(grasp, start, imperfections=VFImperfections.none(), seed=0)
+    goal = grasp.pose(goals["goal-1"], Finger.LEFT)
+    result = run_vf_episode(hand, grasp, goal, "planner")
+    assert result.reason in ("reached", "completed")
+    assert result.error_m < 0.006  # the lattice and the switching offset, no drift
+
+
+def test_unreachable_goal_is_refused_before_any_motion(grasp, setup, tmp_path):
+    start, _ = setup
+    hand = vf_sim_hand(grasp, start, seed=0)
+    before = dict(hand.plant.initial_positions)
+    far = FingerSpaceState(0.2, 0.09, 0)  # past the contact range
+    result = run_vf_episode(hand, grasp, far, "hybrid", log=tmp_path / "u.jsonl")
+    assert result.reason == "unreachable" and not result.reached
+    assert "contact range" in result.message or "workspace" in result.message
+    assert not any(hand.bus.true_state(n)["torque"] for n in ("left", "right"))
+    hand.step(0.5)
+    assert hand.bus.read_positions() == pytest.approx(before, abs=0.02)
+    records, _ = _log_is_complete(tmp_path / "u.jsonl")
+    assert records[-1]["reason"] == "unreachable"
+
+
+@pytest.mark.parametrize(
+    "fault, expect",
+    [
+        ("camera", "StaleFeedbackError"),
+        ("switch", "CommTimeoutError"),
+        ("servo", "ServoHardwareError"),
+    ],
+    ids=["dropped_frames", "switch_never_confirmed", "servo_error"],
+)
+def test_faults_end_safely_with_the_log_complete(grasp, setup, tmp_path, fault, expect):
+    start, goals = setup
+    hand = vf_sim_hand(grasp, start, seed=3)
+    if fault == "camera":  # a burst of dropped frames: the camera stops for good
+        hand.at(2.0, hand.pose_source.go_stale)
+    elif fault == "switch":  # every later surface switch goes unconfirmed
+        hand.at(0.2, lambda: hand.friction_board.faults.fail_next(1000, on="read"))
+    else:
+        hand.at(2.0, lambda: hand.bus.set_hardware_error("right"))
+    goal = grasp.pose(goals["goal-2"], Finger.LEFT)
+    log = tmp_path / f"{fault}.jsonl"
+    result = run_vf_episode(hand, grasp, goal, "servo", log=log)
+    assert result.reason == "fault" and expect in result.message
+    records, events = _log_is_complete(log)
+    assert "fault" in events and "safe_state" in events and "loop_end" in events
+    assert events.index("fault") < events.index("safe_state") < events.index("loop_end")
+    # the end policy holds the healthy finger where it is (current-limited hold)
+    left = hand.bus.true_state("left")
+    assert left["mode"] is OperatingMode.CURRENT_BASED_POSITION and left["torque"]
+
+
+def test_lost_grasp_is_a_reason(grasp, setup):
+    start, goals = setup
+
+    class Dropping(KinematicVFPlant):
+        def step(self, dt, act):
+            if act.time > 1.0:
+                raise GraspLostError("the test drops the object")
+            return super().step(dt, act)
+
+    tl, tr = grasp.finger_angles(start)
+    hand = SimulatedHand.vf_hand(
+        Dropping(grasp, start),
+        left=FakeMotor("left", 20, min_position=0.0, max_position=math.pi, position=tl),
+        right=FakeMotor("right", 21, min_position=0.0, max_position=math.pi, position=tr),
+    )
+    result = run_vf_episode(hand, grasp, goals["goal-1"], "servo")
+    assert result.reason == "lost_grasp" and "drops" in result.message
+
+
+def test_timeout_is_a_reason(grasp, setup):
+    start, goals = setup
+    hand = vf_sim_hand(grasp, start, seed=0)
+    result = run_vf_episode(hand, grasp, goals["goal-4"], "servo", timeout=2.0)
+    assert result.reason == "timeout" and result.time_s == pytest.approx(2.0, abs=0.1)
+    assert set(r for r in REASONS) >= {"reached", "timeout", "lost_grasp", "unreachable", "fault"}
+
+
+def test_runs_on_another_plant(grasp):
+    """Any Plant: here a kinematic plant with creeping contacts, not VFPlant."""
+    start = FingerSpaceState(0.09, 0.09, 0)
+    tl, tr = grasp.finger_angles(start)
+    hand = SimulatedHand.vf_hand(
+        KinematicVFPlant(grasp, start, slip=0.003),
+        seed=1,
+        pose_noise=(3e-4, 3e-4, 3e-3),
+        max_substep=0.005,
+        left=FakeMotor("left", 20, min_position=0.0, max_position=math.pi, position=tl),
+        right=FakeMotor("right", 21, min_position=0.0, max_position=math.pi, position=tr),
+    )
+    result = run_vf_episode(hand, grasp, FingerSpaceState(0.1, 0.1, 3), "hybrid")
+    assert result.reached and result.face_reached
+
+
+def test_same_seed_same_numbers(grasp, setup):
+    start, goals = setup
+    goal = grasp.pose(goals["goal-1"], Finger.LEFT)
+    a = run_vf_episode(vf_sim_hand(grasp, start, seed=7), grasp, goal, "hybrid").to_record()
+    b = run_vf_episode(vf_sim_hand(grasp, start, seed=7), grasp, goal, "hybrid").to_record()
+    assert a == b
+
+
+def test_model_error_goal_pose_is_matched_to_the_model(grasp, setup):
+    start, goals = setup
+    model = VFGrasp(VFHand(), Polygon.square(0.03))  # 20 % too big
+    goal = grasp.pose(goals["goal-1"], Finger.LEFT)
+    result = run_vf_episode(vf_sim_hand(grasp, start, seed=4), model, goal, "servo")
+    assert result.reached and result.error_m <= 0.003 + 1e-12
