@@ -82,12 +82,17 @@ def build_hand(args: argparse.Namespace, grasp: VFGrasp) -> Hand:
     from ihmkit.hw.dynamixel import DynamixelBus
 
     hand = grasp.hand
+    inside = 0.05  # rad: a servo's range ends at 0 and 2 pi; the finger limits may touch pi
+
+    def servo_limits(lo: float, hi: float) -> tuple[float, float]:
+        return max(lo, inside), min(hi, math.pi - inside)
+
     motors = [
         MotorConfig(
             name,
             motor_id,
             "XM430-W350",
-            position_limits=limits,
+            position_limits=servo_limits(*limits),
             current_limit=args.current_limit,
         )
         for name, motor_id, limits in (

@@ -317,7 +317,7 @@ def vf_table(runs: Sequence[dict[str, Any]], methods: Sequence[str] | None = Non
     names = {"planner": "Motion Planner", "servo": "Visual Servoing", "hybrid": "Hybrid"}
     head = (
         f"{'':<17}{'Error (cm)':>14}{'Switching':>14}{'Path (cm)':>15}{'Time (s)':>14}"
-        f"{'Reached':>9}{'Replans':>9}{'True err (cm)':>15}"
+        f"{'Reached':>9}{'Replans':>11}{'True err (cm)':>15}"
     )
     lines = [head]
 
@@ -334,6 +334,6 @@ def vf_table(runs: Sequence[dict[str, Any]], methods: Sequence[str] | None = Non
             f"{names.get(m, m):<17}{pm('error_m', m, 100):>14}{pm('switches', m):>14}"
             f"{pm('path_length_m', m, 100):>15}{pm('time_s', m):>14}"
             f"{'-' if reached is None else f'{reached * 100:.0f} %':>9}"
-            f"{pm('replans', m, 1, 1):>9}{pm('true_error_m', m, 100):>15}   n={n}"
+            f"{pm('replans', m, 1, 1):>11}{pm('true_error_m', m, 100):>15}   n={n}"
         )
     return "\n".join(lines)

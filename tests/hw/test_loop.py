@@ -264,3 +264,30 @@ def test_unplugged_bus_in_current_mode_is_stopped_by_the_servo_bus_watchdog(tmp_
     hand.step(0.15)
     state = hand.bus.true_state("left")
     assert state["watchdog_tripped"] and state["velocity"] == 0.0
+
+
+def test_stop_ends_the_loop_early_and_normally(tmp_path):
+    from ihmkit.sim import SimClock
+
+    clock = SimClock()
+    seen = []
+
+    def tick(now):
+        seen.append(now)
+        return {"n": len(seen)}
+
+    with RunLog(tmp_path / "stop.jsonl", clock=clock) as log:
+        result = run_loop(
+            tick,
+            rate_hz=10.0,
+            duration=5.0,
+            clock=clock,
+            sleep=clock.sleep,
+            log=log,
+            stop=lambda: len(seen) >= 3,
+        )
+    assert result.stopped and result.ticks == 3 and len(seen) == 3
+    assert clock() == pytest.approx(0.2)  # no sleep to the end of the duration
+    records = read_run_log(tmp_path / "stop.jsonl")
+    end = next(r for r in records if r["event"] == "loop_end")
+    assert end["outcome"] == "ok" and end["stopped"] is True and end["ticks"] == 3

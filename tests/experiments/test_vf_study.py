@@ -1,0 +1,113 @@
+"""The VF study: objects, the standard goals from the kinematics, tasks, executors."""
+
+import concurrent.futures as cf
+
+import pytest
+
+from ihmkit.errors import ConfigurationError, ShapeError
+from ihmkit.experiments import (
+    DEFAULT_OBJECTS,
+    object_from_spec,
+    random_goals,
+    run_sweep,
+    run_vf_task,
+    standard_goals,
+    standard_start,
+    vf_table,
+    vf_tasks,
+)
+from ihmkit.kinematics import VFGrasp, VFHand, rotation_feasible
+from ihmkit.servo import turn_location
+from ihmkit.state import Finger
+
+
+@pytest.mark.parametrize("spec", DEFAULT_OBJECTS)
+def test_standard_goals_follow_the_paper(spec):
+    grasp = VFGrasp(VFHand(), object_from_spec(spec))
+    start = standard_start(grasp)
+    goals = standard_goals(grasp, start)
+    n, k = grasp.n_faces, start.face
+    assert [goals[g].face for g in ("goal-1", "goal-2", "goal-3", "goal-4")] == [
+        k, (k - 1) % n, (k + 1) % n, (k - 2) % n,
+    ]  # fmt: skip
+    for g in goals.values():
+        assert grasp.is_feasible(g, Finger.LEFT) and grasp.is_feasible(g, Finger.RIGHT)
+    g1 = goals["goal-1"]
+    assert abs(g1.d_left - start.d_left) + abs(g1.d_right - start.d_right) > 0.01
+    # each object turns both ways from somewhere near the start (the servo's locations)
+    for turn in ("cw", "ccw"):
+        assert rotation_feasible(grasp, turn_location(grasp, start, turn), turn)
+
+
+def test_object_specs():
+    assert object_from_spec("rectangle:0.02x0.03").n_faces == 4
+    assert object_from_spec("octagon:0.01").n_faces == 8
+    assert object_from_spec("regular:7:0.01").n_faces == 7
+    big = object_from_spec("square:0.025", 1.2)
+    assert big.face_lengths == pytest.approx([0.03] * 4)
+    for bad in ("circle:0.02", "square:abc", "rectangle:0.02"):
+        with pytest.raises(ShapeError):
+            object_from_spec(bad)
+
+
+def test_tasks_share_a_seed_across_methods_only():
+    tasks = vf_tasks(DEFAULT_OBJECTS[:2], seed=5)
+    assert len(tasks) == 2 * 4 * 3
+    by_goal = {}
+    for t in tasks:
+        by_goal.setdefault((t["object"], t["goal"]), set()).add(t["seed"])
+    assert all(len(s) == 1 for s in by_goal.values())
+    assert len({next(iter(s)) for s in by_goal.values()}) == len(by_goal)
+    assert vf_tasks(DEFAULT_OBJECTS[:2], seed=5) == tasks
+    assert len(vf_tasks(["square:0.025"], ["servo"], "random:3")) == 3
+    assert len(vf_tasks(["square:0.025"], ["servo"], "goal-4", repeat=4)) == 4
+    with pytest.raises(ConfigurationError):
+        vf_tasks(["square:0.025"], ["teleop"])
+    with pytest.raises(ConfigurationError):
+        vf_tasks(["square:0.025"], goals="some")
+
+
+def test_random_goals_are_seeded_and_feasible():
+    grasp = VFGrasp(VFHand(), object_from_spec("square:0.025"))
+    a, b = random_goals(grasp, 5, 1), random_goals(grasp, 5, 1)
+    assert a == b and a != random_goals(grasp, 5, 2)
+    assert all(grasp.is_feasible(g) for g in a)
+
+
+def _small_tasks():
+    return vf_tasks(["square:0.025"], ["servo", "hybrid"], "goal-1", seed=3, timeout=4.0)
+
+
+def test_sweep_gives_the_same_numbers_whatever_the_executor():
+    tasks = _small_tasks()
+    here = run_sweep(run_vf_task, tasks).runs
+    with cf.ThreadPoolExecutor(max_workers=2) as pool:
+        threads = run_sweep(run_vf_task, tasks, executor=pool).runs
+    assert here == threads
+    assert [r["method"] for r in here] == ["servo", "hybrid"]
+    for r in here:
+        assert r["reason"] in ("reached", "timeout")
+        for key in ("object", "goal", "method", "reached", "reason", "error_m", "switches",
+                    "path_length_m", "time_s", "true_error_m"):  # fmt: skip
+            assert key in r
+
+
+def test_sweep_on_dask_distributed_gives_the_same_numbers():
+    distributed = pytest.importorskip("distributed")
+    tasks = _small_tasks()[:1]
+    here = run_sweep(run_vf_task, tasks).runs
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=1) as client:
+        remote = run_sweep(run_vf_task, tasks, executor=client.get_executor()).runs
+    assert remote == here
+
+
+def test_table_is_shaped_like_the_papers():
+    runs = [
+        {"method": "servo", "error_m": 0.004, "switches": 6, "path_length_m": 0.28,
+         "time_s": 30.0, "reached": True, "replans": 0, "true_error_m": 0.004},
+        {"method": "servo", "error_m": 0.002, "switches": 4, "path_length_m": 0.26,
+         "time_s": 28.0, "reached": False, "replans": 0, "true_error_m": 0.002},
+    ]  # fmt: skip
+    text = vf_table(runs)
+    assert "Visual Servoing" in text and "0.30 ± 0.10" in text and "5.00 ± 1.00" in text
+    assert "50 %" in text and "27.00 ± 1.00" in text
