@@ -28,9 +28,10 @@ def _state(grasp, triple):
 
 def _episode(method: str, seed: int, grasp, start, goal_pose):
     from ihmkit.experiments import run_vf_episode
+    from ihmkit.experiments._vf_study import SUBSTEP
     from ihmkit.sim import vf_sim_hand
 
-    hand = vf_sim_hand(grasp, start, seed=seed)
+    hand = vf_sim_hand(grasp, start, seed=seed, max_substep=SUBSTEP)
     try:
         result = run_vf_episode(hand, grasp, goal_pose, method, log_ticks=False)
         true = hand.true_pose.distance_to(goal_pose)

@@ -108,7 +108,7 @@ class VFControlOptions:
     replan_bound: float = 0.01
     max_replans: int = 5
     settle_ticks: int = 5
-    edge_margin: float = 0.003
+    edge_margin: float = 0.008
     limit_margin: float = math.radians(4.0)
     lost_margin: float = 0.015
     turn_timeout: float = 15.0
@@ -270,9 +270,14 @@ class _Base:
         per face and direction, so the approach has one target)."""
         key = (state.face, turn)
         if key not in self._locations:
-            self._locations[key] = turn_location(
-                self.model, state, turn, margin=2.0 * self.opt.turn_margin
-            )
+            margins = (2.0 * self.opt.turn_margin, self.opt.turn_margin, 0.0)
+            for i, margin in enumerate(margins):  # as far inside as this object allows
+                try:
+                    self._locations[key] = turn_location(self.model, state, turn, margin=margin)
+                    break
+                except InfeasibleStateError:
+                    if i + 1 == len(margins):
+                        raise
         return self._locations[key]
 
     def turn_or_approach(self, m, io, state: FingerSpaceState, turn: Turn) -> Command:

@@ -431,7 +431,9 @@ def _controller(method, model, goal_state, goal_pose, opts, dt, start, planner, 
         face = start.face
         for turn in turn_directions(model.n_faces, face, goal_state.face):
             # one location per face on the way: raises when a turn is nowhere feasible
-            loc = turn_location(model, FingerSpaceState(start.d_left, start.d_right, face), turn)
+            loc = turn_location(
+                model, FingerSpaceState(start.d_left, start.d_right, face), turn, margin=0.0
+            )
             face = (face - 1) % model.n_faces if turn.value == "cw" else (face + 1) % model.n_faces
             del loc
         return ServoController(model, goal_state, goal_pose, opts, dt)

@@ -54,6 +54,9 @@ GOALS = ("goal-1", "goal-2", "goal-3", "goal-4")
 METRICS = ("error_m", "switches", "path_length_m", "time_s", "reached", "replans")
 _MARGIN = 0.008  # m: starts and goals this far inside the workspace of their face
 _RES = 0.001
+SUBSTEP = 0.005
+"""Integration step of the study's simulated hand, s (5 ms: the servos' 50 ms lag and the
+plant's contacts are resolved; 10 ms loses grasps the 2 ms default keeps)."""
 
 
 def object_from_spec(spec: str, scale: float = 1.0) -> Polygon:
@@ -246,6 +249,7 @@ def vf_tasks(
                     "seed": s,
                     "timeout": float(timeout),
                     "keep_trajectory": bool(keep_trajectory),
+                    "max_substep": SUBSTEP,
                     "options": dict(options or {}),
                 }
             )
@@ -276,7 +280,9 @@ def run_vf_task(task: dict[str, Any]) -> dict[str, Any]:
     start = FingerSpaceState(*task["start_state"][:2], int(task["start_state"][2]))
     goal_state = FingerSpaceState(*task["goal_state"][:2], int(task["goal_state"][2]))
     goal = truth.pose(goal_state, Finger.LEFT)
-    hand = vf_sim_hand(truth, start, seed=int(task["seed"]))
+    hand = vf_sim_hand(
+        truth, start, seed=int(task["seed"]), max_substep=float(task.get("max_substep", SUBSTEP))
+    )
     try:
         result = run_vf_episode(
             hand,

@@ -150,18 +150,24 @@ def turn_location(
 
 
 def turn_feasible_here(
-    grasp: VFGrasp, state: FingerSpaceState, direction, *, margin: float = 0.003
+    grasp: VFGrasp,
+    state: FingerSpaceState,
+    direction,
+    *,
+    margin: float = 0.003,
+    resolution: float = 0.001,
 ) -> bool:
-    """True when the turn is feasible from ``state`` and from the four states ``margin``
-    m away from it in ``d_L`` and ``d_R`` (so a measurement error does not spoil it)."""
-    margin = check_scalar("margin", margin, nonnegative=True)
-    for ddl, ddr in ((0.0, 0.0), (margin, 0.0), (-margin, 0.0), (0.0, margin), (0.0, -margin)):
-        dl, dr = state.d_left + ddl, state.d_right + ddr
-        if dl <= 0.0 or dr <= 0.0:
-            return False
-        if not rotation_feasible(grasp, FingerSpaceState(dl, dr, state.face), direction):
-            return False
-    return True
+    """True when the turn is feasible from ``state`` with its neighbourhood of half-width
+    ``margin`` (so that a measurement error does not spoil it).
+
+    A lookup in :func:`turn_region` at the lattice state nearest to ``state`` (same
+    face): a controller asks this every tick.
+    """
+    d, region = turn_region(grasp, state.face, direction, margin=margin, resolution=resolution)
+    i = int(round((state.d_left - d[0]) / resolution))
+    j = int(round((state.d_right - d[0]) / resolution))
+    m = len(d)
+    return 0 <= i < m and 0 <= j < m and bool(region[i, j])
 
 
 def turn_drive(grasp: VFGrasp, state: FingerSpaceState, direction) -> tuple[float, float, int]:
