@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ihmkit.errors import ConfigurationError, GraspLostError
+from ihmkit.errors import ConfigurationError, GraspLostError, StaleFeedbackError
 from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.kinematics import (
     Polygon,
@@ -216,8 +216,14 @@ def test_lost_grasp_raises_with_a_reason_and_the_plant_stops():
     lo, hi = SQUARE.hand.contact_range
     assert lo - 0.002 <= state.d_right <= hi + 0.002  # the last possible state (pads end 2 mm out)
     with pytest.raises(GraspLostError, match="cannot go on"):
-        hand.step(0.01)
+        plant.step(0.01, hand.actuators())  # the plant refuses to go on
     assert plant.finger_angles == angles
+    # the hand keeps its devices running without the object, so a controller can stop
+    assert isinstance(hand.lost, GraspLostError) and plant.lost in str(hand.lost)
+    hand.step(0.5)
+    hand.bus.set_torque(False)
+    with pytest.raises(StaleFeedbackError):
+        hand.pose_source.latest(max_age=0.2)  # the camera sees no object any more
 
 
 def test_grasp_lost_past_a_finger_limit():
@@ -569,3 +575,170 @@ def test_tipping_happens_somewhere_and_settles_back():
     hand.bus.write_goal_positions({"left": plant.finger_angles[0] - 0.01})
     hand.step(0.3)
     assert plant.tilt == 0.0
+
+
+def _random_session(seed, n=30):
+    """Random slides, switches and turns under the default imperfections, through the
+    hand's interfaces; returns the true poses (or the loss) and checks every step."""
+    rng = np.random.default_rng(seed)
+    hand = vf_sim_hand(SQUARE, START, seed=seed)
+    bus, board, plant = hand.bus, hand.friction_board, hand.plant
+    bus.set_torque(True)
+    poses = []
+    try:
+        for _ in range(n):
+            mode = [FrictionMode.SLIDE_ON_RIGHT, FrictionMode.SLIDE_ON_LEFT, FrictionMode.ROTATE][
+                rng.integers(3)
+            ]
+            board.set_friction(Finger.LEFT, mode.left)
+            board.set_friction(Finger.RIGHT, mode.right)
+            driver = Finger.LEFT if rng.random() < 0.5 else Finger.RIGHT
+            bus.set_operating_mode(driver.other.value, OperatingMode.CURRENT)
+            bus.write_goal_currents({driver.other.value: 0.48})
+            bus.set_operating_mode(driver.value, OperatingMode.CURRENT_BASED_POSITION)
+            now = bus.read_positions()[driver.value]
+            motor = bus.motor(driver.value)
+            goal = float(
+                np.clip(now + rng.uniform(-0.08, 0.08), motor.min_position, motor.max_position)
+            )
+            bus.write_goal_positions({driver.value: goal})
+            hand.step(0.3)
+            tl, tr = plant.finger_angles
+            lim = SQUARE.hand
+            assert lim.theta_left_limits[0] - 1e-9 <= tl <= lim.theta_left_limits[1] + 1e-9
+            assert lim.theta_right_limits[0] - 1e-9 <= tr <= lim.theta_right_limits[1] + 1e-9
+            assert min(_clearances(plant)) > -1e-6
+            poses.append(plant.object_pose.as_array())
+    except GraspLostError as err:
+        assert plant.lost is not None and plant.lost in str(err)
+        assert hand.lost is err
+        with pytest.raises(GraspLostError):
+            plant.step(0.01, hand.actuators())
+        poses.append(str(err))
+    return poses
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_random_sessions_stay_physical_and_are_reproducible(seed):
+    first = _random_session(seed)
+    again = _random_session(seed)
+    assert len(first) == len(again)
+    for a, b in zip(first, again, strict=True):
+        if isinstance(a, str):
+            assert a == b
+        else:
+            np.testing.assert_array_equal(a, b)
+
+
+SHAPES = [
+    Polygon.square(0.025),
+    Polygon.rectangle(0.02, 0.03),
+    Polygon.rectangle(0.03, 0.02),
+    Polygon.hexagon(0.012),
+    Polygon.regular(5, 0.014),
+]
+
+
+@pytest.mark.parametrize("poly", SHAPES, ids=lambda p: p.name)
+@pytest.mark.parametrize("direction", ["cw", "ccw"])
+def test_every_shape_turns_where_rotate_says_and_slides_on_the_closure(poly, direction):
+    grasp = VFGrasp(VFHand(), poly)
+    start = _turnable(grasp, direction)
+    end = rotate(grasp, start, direction)
+    hand = _slide_hand(grasp, start)
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.HIGH)
+    plant = hand.plant
+    tl0, tl_end = plant.finger_angles[0], grasp.finger_angles(end)[0]
+    for frac in np.linspace(0.0, 1.0, 21)[1:]:
+        _drive(hand, "left", tl0 + frac * (tl_end - tl0), 0.05)
+    hand.step(1.0)
+    # the end state's closure may stop the linkage a fraction of a degree short of the
+    # next face (the model's snap); switching to a slide lays the object flat on it
+    assert plant.turning is None or abs(plant.turning) > 0.9 * abs(
+        grasp.faces.exterior_at_p1[start.face if direction == "cw" else end.face]
+    )
+    hand.friction_board.set_friction(Finger.RIGHT, Friction.LOW)
+    hand.step(0.01)
+    assert plant.turning is None
+    _same_state(plant.state, end, tol=1e-9)
+    np.testing.assert_allclose(plant.finger_angles, grasp.finger_angles(end), atol=1e-9)
+    # then a slide on the right finger, on the closure of the true grasp
+    _drive(hand, "left", plant.finger_angles[0] + 0.02, 0.5)
+    state = plant.state
+    assert state.d_left == pytest.approx(end.d_left, abs=1e-12)
+    np.testing.assert_allclose(plant.finger_angles, grasp.finger_angles(state), atol=1e-12)
+    assert plant.object_pose.distance_to(grasp.pose(state)) < 1e-12
+
+
+@pytest.mark.parametrize("poly", SHAPES, ids=lambda p: p.name)
+def test_every_shape_keeps_its_corners_out_of_the_pads_under_the_defaults(poly, rng):
+    grasp = VFGrasp(VFHand(), poly)
+    start = _turnable(grasp, "cw")
+    hand = _slide_hand(grasp, start, imp=VFImperfections(), seed=7)
+    plant = hand.plant
+    board = hand.friction_board
+    for k in range(16):
+        if k % 4 == 3:
+            board.set_friction(Finger.RIGHT, Friction.HIGH)
+        elif k % 4 == 0:
+            board.set_friction(Finger.RIGHT, Friction.LOW)
+        try:
+            _drive(hand, "left", plant.finger_angles[0] + rng.uniform(-0.04, 0.04), 0.3)
+        except GraspLostError:
+            assert plant.lost
+            break
+        assert min(_clearances(plant)) > -1e-6
+
+
+def _open_loop_slides(imp, seed, sliding_drives):
+    """Two slides executed open loop from the model (the finger angles of the model's
+    closure at each target), as a feedforward controller would; the final pose error, m."""
+    t1, t2 = FingerSpaceState(0.09, 0.11, 0), FingerSpaceState(0.11, 0.11, 0)
+    hand = vf_sim_hand(SQUARE, START, imperfections=imp, seed=seed)
+    bus, board = hand.bus, hand.friction_board
+    for target, flat_on, sliding in ((t1, "left", "right"), (t2, "right", "left")):
+        if flat_on == "right":
+            board.set_friction(Finger.RIGHT, Friction.HIGH)
+            board.set_friction(Finger.LEFT, Friction.LOW)
+        driver = sliding if sliding_drives else flat_on
+        other = "left" if driver == "right" else "right"
+        bus.set_operating_mode(other, OperatingMode.CURRENT)
+        bus.write_goal_currents({other: 0.48})
+        bus.set_operating_mode(driver, OperatingMode.CURRENT_BASED_POSITION)
+        bus.set_torque(True)
+        th = SQUARE.finger_angles(target, flat_on)
+        bus.write_goal_positions({driver: th[0] if driver == "left" else th[1]})
+        hand.step(2.0)
+    return hand.true_pose.distance_to(SQUARE.pose(t2, "right"))
+
+
+_DEFAULTS = VFImperfections()
+
+
+@pytest.mark.parametrize(
+    "field",
+    [
+        "calibration_offsets",
+        "tracking_error",
+        "slip_fraction",
+        "slip_noise",
+        "corner_contact",
+        "tip_angle",
+    ],
+)
+def test_each_default_imperfection_makes_open_loop_execution_drift(field, capsys):
+    imp = replace(NONE, **{field: getattr(_DEFAULTS, field)})
+    errs = [_open_loop_slides(imp, seed, drives) for seed in (0, 1) for drives in (False, True)]
+    with capsys.disabled():
+        print(
+            f"\n[open loop, two 2 cm slides] {field} alone: {np.round(np.array(errs) * 1e3, 2)} mm"
+        )
+    assert max(errs) > 5e-5  # each moves the object measurably off the model's path
+    assert max(_open_loop_slides(NONE, 0, d) for d in (False, True)) < 1e-9
+
+
+def test_the_default_imperfections_drift_by_millimetres_per_pair_of_slides(capsys):
+    errs = [_open_loop_slides(_DEFAULTS, seed, drives) for seed in range(4) for drives in (0, 1)]
+    with capsys.disabled():
+        print(f"\n[open loop, two 2 cm slides] defaults: {np.round(np.array(errs) * 1e3, 2)} mm")
+    assert min(errs) > 3e-4 and max(errs) < 1e-2
