@@ -18,7 +18,7 @@ import numpy as np
 
 from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError, InfeasibleStateError
-from ihmkit.kinematics import Turn, VFGrasp, rotate, rotation_feasible, sweep_feasible
+from ihmkit.kinematics import Turn, VFGrasp, rotate, sweep_feasible
 from ihmkit.state import Finger, FingerSpaceState
 
 __all__ = [
