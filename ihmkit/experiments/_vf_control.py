@@ -324,30 +324,20 @@ class _Base:
         o = self.opt
         w = self.model.hand.palm_width
         current = None if io.mode is None else io.mode.sliding_finger
-        allowed = tuple(
-            f
-            for f in (Finger.LEFT, Finger.RIGHT)
-            if not self._blocked(
-                track_slide(
-                    m.pose, target, f, w, gain=o.gain, max_rate=o.max_rate, min_rate=o.min_rate
-                ),
-                m,
-                state,
-            )
-        ) or (Finger.LEFT, Finger.RIGHT)
-        step = choose_slide(
-            m.pose,
-            target,
-            w,
-            gain=o.gain,
-            max_rate=o.max_rate,
-            min_rate=o.min_rate,
-            current=current,
-            hysteresis=o.hysteresis,
-            keep_distance=o.keep_distance,
-            split=o.split,
-            allowed=allowed,
-        )
+
+        def choose(allowed):
+            return choose_slide(
+                m.pose, target, w, gain=o.gain, max_rate=o.max_rate, min_rate=o.min_rate,
+                current=current, hysteresis=o.hysteresis, keep_distance=o.keep_distance,
+                split=o.split, allowed=allowed,
+            )  # fmt: skip
+
+        step = choose((Finger.LEFT, Finger.RIGHT))
+        if self._blocked(step, m, state):  # that way lies an edge: the other mode, or wait
+            other = choose((step.sliding_on.other,))
+            if self._blocked(other, m, state):
+                return Command(io.mode or step.mode, phase=phase + "_blocked")
+            step = other
         return Command(step.mode, step=step.rate * self.dt, phase=phase)
 
 
