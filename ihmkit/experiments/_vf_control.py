@@ -105,7 +105,7 @@ class VFControlOptions:
     turn_margin: float = 0.003
     location_tolerance: float = 0.004
     via_tolerance: float = 0.002
-    replan_bound: float = 0.01
+    replan_bound: float = 0.015
     max_replans: int = 5
     settle_ticks: int = 5
     edge_margin: float = 0.008
