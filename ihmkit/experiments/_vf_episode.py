@@ -503,7 +503,7 @@ def _result(method, info, traj, model, goal_pose, goal_state, start_pose, start_
         if plan is not None
         else np.zeros((0, 3))
     )
-    extra = {}
+    extra = {"reseats": io.reseats}
     if plan is not None:
         extra["plan_steps"] = len(plan.actions)
         extra["plan_switches"] = plan.switches

@@ -84,7 +84,7 @@ class VFHandIO:
         Going from a slide on the left finger (object flat on the right one) into a
         turn, pass through {high, low} first so the object lies flat on the left finger
         when the turn starts, as the kinematics' rotation assumes (costs one surface
-        move, about 0.5 s; not counted as a switching action).
+        move, about 0.5 s, and one more switching action).
     """
 
     def __init__(
@@ -120,6 +120,7 @@ class VFHandIO:
         self.max_pose_age = check_scalar("max_pose_age", max_pose_age, positive=True)
         self.mode: FrictionMode | None = None
         self.switches = 0  # friction-mode changes after the first mode was set
+        self.reseats = 0  # of which re-seats before a turn
         self.goal: float | None = None  # the driven finger's goal, rad
         self.last: Measurement | None = None
         self.reseat = bool(reseat_before_turn)
@@ -176,6 +177,8 @@ class VFHandIO:
                 # rotation); coming from a slide on the left finger it lies flat on the
                 # right one, so it is first re-seated on the left by {high, low}.
                 steps.insert(0, FrictionMode.SLIDE_ON_RIGHT)
+                self.switches += 1  # a mode change of its own
+                self.reseats += 1
             for step in steps:
                 wanted = {Finger.LEFT: step.left, Finger.RIGHT: step.right}
                 for finger in sorted(wanted, key=lambda f: wanted[f] is not Friction.HIGH):

@@ -64,7 +64,8 @@ def test_hybrid_turns_and_beats_the_open_loop_planner(grasp, setup):
     planner = run_vf_episode(vf_sim_hand(grasp, start, seed=2), grasp, goal, "planner")
     assert hybrid.reached and hybrid.face_reached and hybrid.error_m <= 0.003 + 1e-12
     assert planner.reason in ("reached", "completed")
-    assert planner.switches == planner.extra["plan_switches"]  # open loop: the plan's
+    # open loop: the plan's switches, and a re-seat before each turn from {low, high}
+    assert planner.switches == planner.extra["plan_switches"] + planner.extra["reseats"]
     assert hybrid.switches >= planner.switches
     assert hybrid.replans >= 0 and len(hybrid.via_points) == len(planner.via_points)
 
