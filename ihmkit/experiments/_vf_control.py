@@ -179,6 +179,7 @@ class _Base:
         self._turn: dict | None = None
         self._inside = 0
         self._locations: dict[tuple[int, Turn], FingerSpaceState] = {}
+        self._loc_pose: tuple | None = None
 
     # -- measuring -----------------------------------------------------------------
     def state_of(self, m: Measurement, io: VFHandIO) -> FingerSpaceState:
@@ -293,7 +294,10 @@ class _Base:
             cmd = self.turn_step(m, io)
             assert cmd is not None
             return cmd
-        return self.servo_towards(m, io, state, self.model.pose(loc), "to_turn")
+        key = (loc.d_left, loc.d_right, loc.face)
+        if self._loc_pose is None or self._loc_pose[0] != key:
+            self._loc_pose = (key, self.model.pose(loc))
+        return self.servo_towards(m, io, state, self._loc_pose[1], "to_turn")
 
     # -- sliding ---------------------------------------------------------------------
     def _blocked(self, step: SlideStep, m: Measurement, state: FingerSpaceState) -> bool:

@@ -280,6 +280,26 @@ def track_slide(
     return SlideStep(Finger(sliding_on), rate, vel, align, abs(along))
 
 
+def _jacobians(pose: Pose2D, palm_width: float) -> dict[Finger, tuple[float, float]]:
+    """Both sliding Jacobians' position rows (Eq. (2) and its mirror) as float pairs."""
+    return {
+        f: tuple(sliding_jacobian(pose, f, palm_width)[:2].tolist())
+        for f in (Finger.RIGHT, Finger.LEFT)
+    }
+
+
+def _split(jac, ex: float, ey: float) -> dict[Finger, float]:
+    (rx, ry), (lx, ly) = jac[Finger.RIGHT], jac[Finger.LEFT]
+    det = rx * ly - lx * ry
+    scale = math.hypot(rx, ry) * math.hypot(lx, ly)
+    if scale > 0.0 and abs(det) > 1e-6 * scale:  # Cramer's rule on [J_R J_L] a = e
+        return {Finger.RIGHT: (ex * ly - lx * ey) / det, Finger.LEFT: (rx * ey - ex * ry) / det}
+    return {
+        Finger.RIGHT: (rx * ex + ry * ey) / max(rx * rx + ry * ry, 1e-300),
+        Finger.LEFT: (lx * ex + ly * ey) / max(lx * lx + ly * ly, 1e-300),
+    }
+
+
 def split_slides(pose: Pose2D, target, palm_width: float) -> dict[Finger, float]:
     """Split the error to ``target`` over the two sliding modes, rad of holding finger.
 
@@ -292,18 +312,8 @@ def split_slides(pose: Pose2D, target, palm_width: float) -> dict[Finger, float]
     Returns ``{Finger.RIGHT: a_R, Finger.LEFT: a_L}``; when the Jacobians are
     parallel (the object on the palm line) each gets its least-squares share.
     """
-    error = _xy("target", target) - np.array([pose.x, pose.y])
-    jr = sliding_jacobian(pose, Finger.RIGHT, palm_width)[:2]
-    jl = sliding_jacobian(pose, Finger.LEFT, palm_width)[:2]
-    mat = np.column_stack([jr, jl])
-    det = float(np.linalg.det(mat))
-    scale = float(np.hypot(*jr) * np.hypot(*jl))
-    if scale > 0.0 and abs(det) > 1e-6 * scale:
-        a_r, a_l = np.linalg.solve(mat, error)
-    else:
-        a_r = float(jr @ error) / max(float(jr @ jr), 1e-300)
-        a_l = float(jl @ error) / max(float(jl @ jl), 1e-300)
-    return {Finger.RIGHT: float(a_r), Finger.LEFT: float(a_l)}
+    ex, ey = (_xy("target", target) - np.array([pose.x, pose.y])).tolist()
+    return _split(_jacobians(pose, palm_width), ex, ey)
 
 
 def choose_slide(
@@ -358,22 +368,22 @@ def choose_slide(
                 if st.sliding_on is current and st.alignment + hysteresis >= best.alignment:
                     return st
         return best
-    shares = split_slides(pose, target, palm_width)
-    error = _xy("target", target) - np.array([pose.x, pose.y])
-    norm_e = float(np.hypot(*error))
+    jac = _jacobians(pose, palm_width)
+    ex, ey = (_xy("target", target) - np.array([pose.x, pose.y])).tolist()
+    shares = _split(jac, ex, ey)
+    norm_e = math.hypot(ex, ey)
     steps = []
     for finger in allowed:
-        jac = sliding_jacobian(pose, finger, palm_width)[:2]
+        jx, jy = jac[finger]
         share = shares[finger]
         rate = gain * share
         if min_rate and rate:
             rate = math.copysign(max(abs(rate), min_rate), rate)
         rate = max(-max_rate, min(max_rate, rate))
-        vel = jac * rate
-        move = jac * share
-        norm_m = float(np.hypot(*move))
-        align = float(move @ error) / (norm_m * norm_e) if norm_m > 0.0 and norm_e > 0.0 else 0.0
-        steps.append(SlideStep(finger, rate, vel, align, norm_m))
+        mx, my = jx * share, jy * share
+        norm_m = math.hypot(mx, my)
+        align = (mx * ex + my * ey) / (norm_m * norm_e) if norm_m > 0.0 and norm_e > 0.0 else 0.0
+        steps.append(SlideStep(finger, rate, np.array([jx * rate, jy * rate]), align, norm_m))
     by_finger = {st.sliding_on: st for st in steps}
     if current in by_finger and by_finger[current].along > keep_distance:
         return by_finger[current]
