@@ -86,6 +86,7 @@ def _run_demo(args) -> int:
         ("final error (camera)", _fmt(hybrid.error_m, *cm), _fmt(planner.error_m, *cm)),
         ("final error (true)", _fmt(hybrid_true, *cm), _fmt(planner_true, *cm)),
         ("friction switches", str(hybrid.switches), str(planner.switches)),
+        ("  of which re-seats", str(hybrid.extra["reseats"]), str(planner.extra["reseats"])),
         ("path length", _fmt(hybrid.path_length_m, *cm), _fmt(planner.path_length_m, *cm)),
         ("time", _fmt(hybrid.time_s, 1, " s", 1), _fmt(planner.time_s, 1, " s", 1)),
         ("replans", str(hybrid.replans), "-"),

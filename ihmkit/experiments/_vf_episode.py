@@ -69,8 +69,9 @@ class VFEpisodeResult:
     message : str
         What happened, for a reason other than ``reached``.
     error_m : float or None
-        Final position error, m, from the mean of the last camera poses (as the paper
-        measured it); None when no pose was measured after the start.
+        Final position error, m, from the mean of five camera poses taken after the
+        hand has held still for ``settle`` s (as the paper measured it; the last ticks'
+        poses when the camera no longer answers); None when no pose was measured.
     orientation_error_rad : float or None
         Final orientation error of the same poses, rad.
     face_reached : bool
@@ -201,6 +202,7 @@ def run_vf_episode(
     right: str = "right",
     start_wait: float = 1.0,
     plan_margin: float = 0.003,
+    settle: float = 0.3,
     **control,
 ) -> VFEpisodeResult:
     """Run one VF paper method to one goal on a hand given as its devices.
@@ -242,6 +244,9 @@ def run_vf_episode(
         The fingers' servo names.
     start_wait : float
         How long to wait for the camera's first pose before giving up (a fault), s.
+    settle : float
+        After the run, the hand holds still this long before the final camera poses
+        are taken for the error, s (0: the last ticks' poses).
     plan_margin : float
         Plans keep this far inside the workspace's edges, m
         (:func:`planning_model_planner`; ignored when ``planner`` is given).
@@ -266,6 +271,7 @@ def run_vf_episode(
     timeout = check_scalar("timeout", timeout, positive=True)
     max_pose_age = check_scalar("max_pose_age", max_pose_age, positive=True)
     start_wait = check_scalar("start_wait", start_wait, nonnegative=True)
+    settle = check_scalar("settle", settle, nonnegative=True)
     policy = EndPolicy(end_policy)
     clock, sleep = hand.clock, hand_sleep(hand)
     run_log, owned = _open_log(log)
@@ -389,9 +395,13 @@ def run_vf_episode(
         except (HardwareFault, CommunicationError, IhmkitError) as err:
             info["reason"], info["message"] = "fault", f"{type(err).__name__}: {err}"
         ticks = ticks or len(traj)
+        time_s = float(clock()) - t_start
+        final = _settled_poses(io, sleep, settle) if info["reason"] != "fault" else []
+        if final:
+            write({"event": "final", "poses": final})
         result = _result(
             method, info, traj, model, goal_pose, goal_state, start_pose, start_state,
-            float(clock()) - t_start, io, ticks, opts,
+            time_s, io, ticks, opts, final,
         )  # fmt: skip
         write({"event": "result", **result.to_record()})
         return result
@@ -472,13 +482,31 @@ def _refused(method, message, write, goal_pose=None, start=None, start_state=Non
     return result
 
 
+def _settled_poses(io: VFHandIO, sleep, settle: float, frames: int = 5) -> list:
+    """``[t, x, y, theta]`` of a few camera poses once the hand has held still for
+    ``settle`` s after the run (the end policy holds it); empty when the camera or the
+    servos no longer answer (the error then comes from the last ticks)."""
+    if settle <= 0.0:
+        return []
+    out = []
+    try:
+        sleep(settle)
+        for _ in range(frames):
+            m = io.measure()
+            out.append([m.stamp, m.pose.x, m.pose.y, m.pose.theta])
+            sleep(1.0 / 30.0)
+    except Exception:  # noqa: BLE001 - a dead camera after the run: use the run's poses
+        return []
+    return out
+
+
 def _result(method, info, traj, model, goal_pose, goal_state, start_pose, start_state,
-            time_s, io, ticks, opts) -> VFEpisodeResult:  # fmt: skip
+            time_s, io, ticks, opts, final=()) -> VFEpisodeResult:  # fmt: skip
     arr = np.array(traj, dtype=float).reshape(-1, 4)
     error = orient = None
     face_ok = False
     if len(arr) and goal_pose is not None:
-        tail = arr[-max(1, min(len(arr), 5)) :]
+        tail = np.array(final, float) if len(final) else arr[-max(1, min(len(arr), 5)) :]
         x, y = float(tail[:, 1].mean()), float(tail[:, 2].mean())
         th = float(np.angle(np.exp(1j * tail[:, 3]).mean()))
         error = math.hypot(x - goal_pose.x, y - goal_pose.y)
