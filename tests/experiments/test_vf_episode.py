@@ -57,7 +57,7 @@ def test_servo_reaches_a_position_goal(grasp, setup, tmp_path):
     assert records[-1]["reason"] == "reached"
 
 
-def test_hybrid_turns_and_beats_the_open_loop_planner(grasp, setup):
+def test_hybrid_turns_and_tracks_the_plan(grasp, setup):
     start, goals = setup
     goal = grasp.pose(goals["goal-2"], Finger.LEFT)  # one clockwise turn
     hybrid = run_vf_episode(vf_sim_hand(grasp, start, seed=2), grasp, goal, "hybrid")
