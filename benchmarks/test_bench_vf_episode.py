@@ -2,7 +2,7 @@
 
 The whole closed loop: the controller at 30 Hz through the hardware interfaces, the
 simulated hand (servos, friction board, camera, VF plant with the default
-imperfections) at the study's 5 ms step. The issue asks for at least 50x real time and
+imperfections) at the study's 7.5 ms step. The issue asks for at least 50x real time and
 aims at 200x. ``extra_info["sim_per_wall"]`` is the figure (pytest-benchmark's own
 times are per episode). The 60-run sweep's wall time is measured by the documented
 command, not here (README, ``ihmkit experiment vf --jobs 2``).

@@ -54,9 +54,11 @@ GOALS = ("goal-1", "goal-2", "goal-3", "goal-4")
 METRICS = ("error_m", "switches", "path_length_m", "time_s", "reached", "replans")
 _MARGIN = 0.008  # m: starts and goals this far inside the workspace of their face
 _RES = 0.001
-SUBSTEP = 0.005
-"""Integration step of the study's simulated hand, s (5 ms: the servos' 50 ms lag and the
-plant's contacts are resolved; 10 ms loses grasps the 2 ms default keeps)."""
+SUBSTEP = 0.0075
+"""Integration step of the study's simulated hand, s. The servos' 50 ms lag and the
+30 Hz camera and control are resolved: the 120-run study (with ``--model-error 0.2``)
+gives the same table within its noise at 2, 5, 7.5 and 10 ms; 7.5 ms keeps a margin and
+runs about 3x faster than :class:`~ihmkit.sim.SimulatedHand`'s 2 ms default."""
 
 
 def object_from_spec(spec: str, scale: float = 1.0) -> Polygon:
