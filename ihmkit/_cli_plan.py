@@ -1,4 +1,5 @@
-"""``ihmkit plan`` and ``ihmkit demo``: plan a VF manipulation from the command line.
+"""``ihmkit plan``: plan a VF manipulation from the command line (``demo`` is in
+:mod:`ihmkit._cli_demo`).
 
 Outcomes and exit codes (:data:`ihmkit._cli_report.EXIT_CODES`): 0 a plan, 1 no plan
 exists, 2 bad input, 3 a search limit stopped the search. With ``--json`` every
@@ -302,20 +303,6 @@ def _anytime(args, planner, start, goal, heuristic, query) -> int:
     return EXIT_FOUND
 
 
-def _run_demo(args) -> int:
-    """Plan the lab's query on the simulated hand and report it."""
-    ns = argparse.Namespace(**LAB_QUERY, resolution=0.001)
-    planner, start, goal = _setup(ns)
-    plan = planner.plan(start.state, goal.state, epsilon=2.0, beta=0.1)
-    if args.json:
-        print(json.dumps(plan_record(plan, planner)))
-        return 0
-    print("ihmkit demo: variable-friction hand, 2 cm square, the lab's planner query")
-    print("\n".join(query_lines(LAB_QUERY["object"], start, goal)))
-    print("\n".join(plan_lines(plan, planner)))
-    return 0
-
-
 _EPILOG_TEXT = f"""\
 frames: --start and --goal give the object's orientation relative to the left finger
 (deg; one value per face, e.g. -180, 90, 0, -90 for a square; values are read modulo
@@ -431,12 +418,3 @@ def register(sub) -> None:
     )
     p.add_argument("--plot", metavar="FILE.png", help="with --compare: draw the paths")
     p.set_defaults(handler=_run_plan)
-
-    d = sub.add_parser(
-        "demo",
-        help="run the main job on the simulated hand",
-        description="Plan and report the lab's VF manipulation (2 cm square, start "
-        "0.075,0.075,-90 to goal 0.107,0.115,90) on the simulated hand.",
-    )
-    d.add_argument("--json", action="store_true", help="print the plan as JSON")
-    d.set_defaults(handler=_run_demo)

@@ -13,6 +13,13 @@ real hand, unchanged. Sweeps run on any :class:`concurrent.futures.Executor`.
 ``pivot_tasks`` ...    the paper's three tools as sweep tasks, their runner, their plots
 ``run_t42_episode``    one T42 visual-servoing episode (regulation or tracking)
 ``t42_tasks``          the T42 paper's experiments as sweep tasks (``run_t42_task``)
+``run_vf_episode``     one VF paper method (planner, servo, hybrid) to one goal
+``VFControlOptions``   the VF controllers' parameters
+``vf_tasks``           the VF study's tasks (objects x goals x methods x repeats)
+``run_vf_task``        one VF study task on a simulated hand (``run_one`` of a sweep)
+``vf_table``           the VF study's table, shaped like the paper's Tables 1-4
+``plot_vf_episode``    a Fig. 4-style plot of one or more episodes (matplotlib)
+``VF_SUBSTEP``         the VF study's simulation substep, s; ``VF_METRICS`` its table's
 =====================  ================================================================
 """
 
@@ -48,6 +55,27 @@ from ihmkit.experiments._t42_study import (
     run_t42_task,
     t42_tasks,
 )
+from ihmkit.experiments._vf_control import VFControlOptions
+from ihmkit.experiments._vf_episode import (
+    METHODS,
+    REASONS,
+    VFEpisodeResult,
+    planning_model_planner,
+    run_vf_episode,
+)
+from ihmkit.experiments._vf_plot import plot_vf_episode
+from ihmkit.experiments._vf_study import (
+    DEFAULT_OBJECTS,
+    object_from_spec,
+    random_goals,
+    run_vf_task,
+    standard_goals,
+    standard_start,
+    vf_table,
+    vf_tasks,
+)
+from ihmkit.experiments._vf_study import METRICS as VF_METRICS
+from ihmkit.experiments._vf_study import SUBSTEP as VF_SUBSTEP
 
 __all__ = [
     "SweepResult",
@@ -80,4 +108,21 @@ __all__ = [
     "PAPER_SETTLING",
     "PAPER_ADAPTIVE",
     "PAPER_TABLE_I",
+    "METHODS",
+    "REASONS",
+    "VFControlOptions",
+    "VFEpisodeResult",
+    "planning_model_planner",
+    "run_vf_episode",
+    "plot_vf_episode",
+    "DEFAULT_OBJECTS",
+    "object_from_spec",
+    "random_goals",
+    "run_vf_task",
+    "standard_goals",
+    "standard_start",
+    "vf_table",
+    "vf_tasks",
+    "VF_METRICS",
+    "VF_SUBSTEP",
 ]
