@@ -1,4 +1,4 @@
-"""The README's architecture tree names every package of ihmkit, and only real ones."""
+"""The README: its architecture tree names every package, and its Python examples run."""
 
 import re
 from pathlib import Path
@@ -44,3 +44,16 @@ def test_the_modules_the_tree_names_exist():
     assert {"state.py", "loop.py", "test_layers.py"} <= names
     for name in names:
         assert list(ROOT.glob(f"*/**/{name}")), f"the README tree names {name}, not found"
+
+
+def test_the_readme_python_examples_run(tmp_path, monkeypatch, capsys):
+    """Every ```python block of the README runs as written (in a scratch directory)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 2
+    monkeypatch.chdir(tmp_path)
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), {"__name__": "readme"})
+    out = capsys.readouterr().out
+    assert "reached" in out or "timeout" in out  # the VF episode printed its reason
+    assert (tmp_path / "run.jsonl").exists()  # and wrote its run log
