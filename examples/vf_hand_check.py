@@ -15,7 +15,7 @@ Usage::
 
 On the real hand the servos' calibration must make each motor read its finger angle
 (VF paper, Fig. 2: rad from the palm's +x axis): ``--calibration FILE`` loads a
-versioned calibration file (:mod:`ihmkit.hw.calibration`: offsets, directions,
+versioned calibration file (:mod:`ihmkit.hw.dynamixel.calibration`: offsets, directions,
 limits, checked against the adapter's serial number and the servos' ids and models);
 without it the offsets, directions and limits below are used. See ``ihmkit hw scan``.
 
@@ -25,8 +25,10 @@ played at its own frame rate (as a camera would deliver it).
 How a real run fails safe:
 
 * the run log is opened first, so a setup error (a missing port, a camera file that
-  cannot be opened, a calibration made for another hand) is in it; the error is
-  printed as one line, without a traceback, and the script exits with status 1;
+  cannot be opened, a calibration made for another hand, no marker seen within
+  :data:`~ihmkit.hw.bundle.FIRST_POSE_TIMEOUT`) is in it; the error is printed as one
+  line naming the failing step, without a traceback, and the script exits with status 1
+  (the setup is :func:`ihmkit.hw.bundle.open_devices`);
 * a servo found outside its limits on connect is refused before torque is enabled
   (move it inside by hand, torque off, or fix the calibration);
 * no command moves a finger faster than ``--max-speed``, the first one included
@@ -38,17 +40,24 @@ How a real run fails safe:
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 
-from ihmkit.hw.interfaces import FrictionBoard, PoseSource, ServoBus
+from ihmkit.errors import SetupError
+from ihmkit.hw.bundle import (
+    HandDevices,
+    aruco_camera_steps,
+    board_step,
+    first_pose_step,
+    open_devices,
+    servo_bus_steps,
+    simulated_hand_step,
+)
+from ihmkit.hw.interfaces import FrictionBoard
 from ihmkit.hw.loop import run_loop
 from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog, read_run_log
-from ihmkit.sim import SimulatedHand
+from ihmkit.sim import SimClock, SimulatedHand
 from ihmkit.state import Finger, Friction, FrictionMode
 
 RATE_HZ = 100.0
@@ -58,116 +67,54 @@ CENTRE_DEG = {"left": 110.0, "right": 70.0}
 SWING = math.radians(8.0)
 
 
-@dataclass
-class Hand:
-    """What the loop needs of a hand, real or simulated."""
+def build_hand(args: argparse.Namespace, clock, log: RunLog) -> HandDevices:
+    """Set the hand up: a simulated VF hand, or with ``--real`` the hardware.
 
-    bus: ServoBus
-    friction_board: FrictionBoard
-    pose_source: PoseSource
-    clock: Callable[[], float]
-    sleep: Callable[[float], None]
-
-    def close(self) -> None:
-        for device in (self.pose_source, self.friction_board, self.bus):
-            device.close()
-
-
-def build_hand(args: argparse.Namespace, steps: list[str]) -> Hand:
-    """Construct the hand: a simulated VF hand, or with ``--real`` the hardware.
-
-    Each device opened is named in ``steps`` first, so a failure can say which one
-    failed; devices already open are closed again if a later one fails.
+    Each step is named (:func:`~ihmkit.hw.bundle.open_devices`), so that a failure says
+    which one failed and is in the run log; devices already open are closed again if a
+    later step fails (:class:`~ihmkit.errors.SetupError`). The last step waits for the
+    camera's first fresh pose.
     """
     if not args.real:
-        steps.append("simulated hand")
-        sim = SimulatedHand.vf_hand(seed=args.seed, pose_noise=(2e-4, 2e-4, 2e-3))
-        return Hand(sim.bus, sim.friction_board, sim.pose_source, sim.clock, sim.clock.sleep)
-    import numpy as np
-
-    from ihmkit.hw.board import SerialBoard
-    from ihmkit.hw.calibration import load_calibration
-    from ihmkit.hw.camera import ArucoPoseSource, ArucoSetup, CameraIntrinsics
-    from ihmkit.hw.control_table import MotorConfig
-    from ihmkit.hw.dynamixel import DynamixelBus
-
-    motors = [
-        MotorConfig(
-            name,
-            motor_id,
-            "XM430-W350",
-            position_limits=(
-                math.radians(CENTRE_DEG[name] - 30),
-                math.radians(CENTRE_DEG[name] + 30),
-            ),
-            current_limit=args.current_limit,
-        )
-        for name, motor_id in (("left", args.left_id), ("right", args.right_id))
-    ]
-    opened = []
-    try:
-        calibration = None
-        if args.calibration:
-            steps.append(f"calibration file {args.calibration}")
-            calibration = load_calibration(args.calibration)
-        steps.append(f"servo bus on {args.servo_port}")
-        bus = DynamixelBus.open(args.servo_port, args.servo_baud, motors, calibration=calibration)
-        opened.append(bus)
-        check_within_limits(bus)
-        steps.append(f"friction board on {args.board_port}")
-        opened.append(SerialBoard.open(args.board_port))
-        camera_to_hand = np.eye(4)
-        if args.camera_to_hand:
-            steps.append(f"camera-to-hand file {args.camera_to_hand}")
-            with open(args.camera_to_hand, encoding="utf-8") as fh:
-                camera_to_hand = np.array(json.load(fh), dtype=float)
-        steps.append(f"camera intrinsics {args.intrinsics}")
-        setup = ArucoSetup(
-            CameraIntrinsics.from_opencv_file(args.intrinsics),
-            args.marker_size,
-            {args.marker_id: np.eye(4)},
-            camera_to_hand=camera_to_hand,
-        )
-        steps.append(f"camera {args.camera!r}")
-        camera = ArucoPoseSource.open(args.camera, setup)
-        opened.append(camera)
-        camera.start()
-    except BaseException:
-        for device in reversed(opened):
-            device.close()
-        raise
-    bus, board, camera = opened
-    return Hand(bus, board, camera, time.monotonic, time.sleep)
-
-
-def check_within_limits(bus) -> None:
-    """Refuse servos found outside their configured limits (before any torque).
-
-    A finger outside its limits would be commanded back at once by the first tick;
-    rather than move it unasked, the run stops here and says where it is.
-
-    Raises
-    ------
-    SafetyLimitError
-        Naming each motor outside its limits, its position and the limits, deg.
-    """
-    from ihmkit.errors import SafetyLimitError
-
-    positions = bus.read_positions()
-    outside = []
-    for name, config in bus.motors.items():
-        lo, hi = config.position_limits
-        if not lo <= positions[name] <= hi:
-            outside.append(
-                f"{name} (id {config.id}) at {math.degrees(positions[name]):.1f} deg, "
-                f"limits {math.degrees(lo):.1f}..{math.degrees(hi):.1f} deg"
+        sleep = clock.sleep
+        steps = [
+            simulated_hand_step(
+                "simulated hand",
+                lambda: SimulatedHand.vf_hand(
+                    seed=args.seed, pose_noise=(2e-4, 2e-4, 2e-3), clock=clock
+                ),
             )
-    if outside:
-        raise SafetyLimitError(
-            "servo outside its limits on connect: "
-            + "; ".join(outside)
-            + " (move it inside by hand with torque off, or check the calibration)"
-        )
+        ]
+    else:
+        from ihmkit.hw.dynamixel.control_table import MotorConfig
+
+        sleep = time.sleep
+        motors = [
+            MotorConfig(
+                name,
+                motor_id,
+                "XM430-W350",
+                position_limits=(
+                    math.radians(CENTRE_DEG[name] - 30),
+                    math.radians(CENTRE_DEG[name] + 30),
+                ),
+                current_limit=args.current_limit,
+            )
+            for name, motor_id in (("left", args.left_id), ("right", args.right_id))
+        ]
+        # The bus refuses a servo found outside its limits before any torque.
+        steps = [
+            *servo_bus_steps(
+                args.servo_port, args.servo_baud, motors, calibration=args.calibration
+            ),
+            board_step(args.board_port),
+            *aruco_camera_steps(
+                args.camera, args.intrinsics, args.marker_size, args.marker_id,
+                args.camera_to_hand,
+            ),
+        ]  # fmt: skip
+    steps.append(first_pose_step(args.max_pose_age, clock=clock, sleep=sleep))
+    return HandDevices.from_opened(open_devices(steps, log=log), clock=clock, sleep=sleep)
 
 
 def slew(goals: dict, previous: dict, max_step: float) -> dict:
@@ -186,7 +133,9 @@ def set_mode(board: FrictionBoard, mode: FrictionMode) -> None:
         board.set_friction(finger, wanted[finger])
 
 
-def make_tick(hand: Hand, watchdog: Watchdog, start: float, max_pose_age: float, max_speed: float):
+def make_tick(
+    hand: HandDevices, watchdog: Watchdog, start: float, max_pose_age: float, max_speed: float
+):
     state: dict = {"mode": None, "commanded": None}
     max_step = max_speed / RATE_HZ
 
@@ -235,7 +184,8 @@ def main(argv: list[str] | None = None) -> int:
     real.add_argument("--right-id", type=int, default=21, help="default %(default)s")
     real.add_argument("--current-limit", type=float, default=0.5, help="A, default %(default)s")
     real.add_argument(
-        "--calibration", help="servo calibration file (ihmkit.hw.calibration, versioned JSON)"
+        "--calibration",
+        help="servo calibration file (ihmkit.hw.dynamixel.calibration, versioned JSON)",
     )
     real.add_argument("--board-port", help="friction board, e.g. /dev/ihmkit-friction")
     real.add_argument("--camera", help="camera index (0) or device/video path")
@@ -259,25 +209,20 @@ def main(argv: list[str] | None = None) -> int:
             args.camera = int(args.camera)
 
     wall0 = time.perf_counter()
-    hand: Hand | None = None
+    clock = time.monotonic if args.real else SimClock()  # the log's clock is the hand's
+    hand: HandDevices | None = None
     guard: SafeStateGuard | None = None
-    steps: list[str] = []
     error: BaseException | None = None
-    in_setup = True
-    if not args.real:  # the simulated hand brings the log's clock
-        hand = build_hand(args, steps)
+    try:
+        log = RunLog(args.log, clock=clock)
+    except OSError as err:
+        print(f"run log      {args.log} cannot be written: {err.strerror or err}")
+        return 1
     try:
         # The run log is opened first: it records a failure to set the hand up, too.
-        with RunLog(args.log, clock=time.monotonic if hand is None else hand.clock) as log:
+        with log:
             log.event("config", duration=args.duration, rate_hz=RATE_HZ, seed=args.seed)
-            if hand is None:
-                try:
-                    hand = build_hand(args, steps)
-                except Exception as err:
-                    log.event("setup_failed", step=steps[-1] if steps else None, error=err)
-                    raise
-            log.event("setup", devices=steps)
-            in_setup = False
+            hand = build_hand(args, clock, log)
             watchdog = Watchdog(args.max_pose_age, clock=hand.clock, name="object pose")
             guard = SafeStateGuard(
                 hand.bus,
@@ -313,9 +258,12 @@ def main(argv: list[str] | None = None) -> int:
     ticks = [r for r in records if r["event"] == "tick"]
     switches = sum(1 for a, b in zip(ticks, ticks[1:], strict=False) if a["mode"] != b["mode"])
     print(f"run log      {args.log} ({len(records)} records)")
+    if isinstance(error, SetupError):  # the step and its error, in one line
+        print(f"outcome      FAULT in setup: {error}")
+        print(_safe_state_line(guard))
+        return 1
     if error is not None:
-        where = f" in setup ({steps[-1]})" if in_setup and steps else ""
-        print(f"outcome      FAULT{where} {type(error).__name__}: {_one_line(error)}")
+        print(f"outcome      FAULT {type(error).__name__}: {_one_line(error)}")
         print(_safe_state_line(guard))
         return 1
     pose = ticks[-1]["pose"] if ticks else None

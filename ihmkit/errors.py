@@ -25,6 +25,7 @@ __all__ = [
     "StaleFeedbackError",
     "GraspLostError",
     "SafetyLimitError",
+    "SetupError",
     "MissingDependencyError",
 ]
 
@@ -120,6 +121,37 @@ class GraspLostError(HardwareFault):
 
 class SafetyLimitError(ConfigurationError):
     """A command would exceed a configured position, current or velocity limit."""
+
+
+class SetupError(IhmkitError, RuntimeError):
+    """Setting a hand up failed at a named step (opening a port, loading a file, the first
+    camera pose); what was opened before that step has been closed again.
+
+    The error of the step itself is the ``__cause__`` (also :attr:`cause`), with its own
+    type (a :class:`DisconnectedError` for a missing port, a :class:`ConfigurationError`
+    for a calibration made for another hand, ...). The message is one line.
+
+    Parameters
+    ----------
+    step : str
+        The step that failed, as a user reads it (``"servo bus on /dev/u2d2"``).
+    cause : Exception
+        What the step raised.
+    completed : sequence of str
+        The steps done before it (their devices closed again).
+    """
+
+    def __init__(self, step: str, cause: BaseException, completed=()) -> None:
+        detail = " ".join(str(cause).split()) or "(no message)"
+        super().__init__(f"{step} failed: {type(cause).__name__}: {detail}")
+        self.step = step
+        self.completed = tuple(completed)
+        self.__cause__ = cause
+
+    @property
+    def cause(self) -> BaseException | None:
+        """What the failing step raised."""
+        return self.__cause__
 
 
 class MissingDependencyError(IhmkitError, ImportError):

@@ -155,7 +155,10 @@ def test_a_missing_servo_port_is_one_line_and_a_log(hand_rig, monkeypatch, capsy
     records = read_run_log(log, strict=True)
     failed = [r for r in records if r["event"] == "setup_failed"]
     assert failed and failed[0]["step"] == "servo bus on /dev/ihmkit-no-servos"
-    assert records[-1]["event"] == "end" and records[-1]["error_type"] == "DisconnectedError"
+    assert failed[0]["error"]["type"] == "DisconnectedError"
+    # the run ends with the setup's error, which names the step and its cause
+    assert records[-1]["event"] == "end" and records[-1]["error_type"] == "SetupError"
+    assert "DisconnectedError" in records[-1]["message"]
     assert captured.out.splitlines()[-1] == "safe state   no torque was enabled"
 
 

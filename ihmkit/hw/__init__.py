@@ -18,6 +18,7 @@ name                   module
 ``SimulatedHand``      :mod:`ihmkit.sim` (moved there; the old names stay as aliases)
 ``EndPolicy`` ...      :mod:`ihmkit.hw.safety` (end policies, watchdog, run log)
 ``run_loop``           :mod:`ihmkit.hw.loop`
+``HandDevices`` ...    :mod:`ihmkit.hw.bundle` (a hand's devices, setup steps, first pose)
 =====================  ================================================================
 """
 
@@ -56,6 +57,11 @@ _LAZY = {
     "RunLog": "safety",
     "read_run_log": "safety",
     "run_loop": "loop",
+    "HandDevices": "bundle",
+    "SetupStep": "bundle",
+    "open_devices": "bundle",
+    "wait_for_pose": "bundle",
+    "FIRST_POSE_TIMEOUT": "bundle",
     "load_calibration": "ihmkit.hw.dynamixel.calibration",
     "save_calibration": "ihmkit.hw.dynamixel.calibration",
 }

@@ -36,6 +36,7 @@ after a fraction of the recording).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import threading
@@ -58,6 +59,7 @@ __all__ = [
     "ArucoPoseSource",
     "VideoFilePlayer",
     "check_transform",
+    "load_transform",
     "marker_corners",
     "planar_pose_from_transform",
     "estimate_marker_transforms",
@@ -79,6 +81,35 @@ def check_transform(name: str, value: Any, tol: float = 1e-6) -> np.ndarray:
         raise ConfigurationError(f"{name} upper-left 3x3 must be a rotation")
     mat.setflags(write=False)
     return mat
+
+
+def load_transform(path: str | os.PathLike, name: str = "transform") -> np.ndarray:
+    """Read a rigid 4x4 transform, m, from a JSON file holding it as four rows of four.
+
+    The format the examples' ``--camera-to-hand`` takes: ``[[r00, r01, r02, tx], ...,
+    [0, 0, 0, 1]]``, checked by :func:`check_transform`.
+
+    Raises
+    ------
+    ConfigurationError
+        The file cannot be read, is not JSON, or does not hold a rigid 4x4 transform
+        (the message names the file and ``name``).
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except OSError as err:
+        raise ConfigurationError(f"cannot read {name} {os.fspath(path)!r}: {err.strerror}") from err
+    except ValueError as err:  # JSONDecodeError, UnicodeDecodeError
+        raise ConfigurationError(f"{name} {os.fspath(path)!r} is not JSON: {err}") from err
+    try:
+        return check_transform(f"{name} in {os.fspath(path)!r}", np.asarray(data, dtype=float))
+    except (TypeError, ValueError) as err:
+        if isinstance(err, ConfigurationError):
+            raise
+        raise ConfigurationError(
+            f"{name} in {os.fspath(path)!r} must be four rows of four numbers: {err}"
+        ) from err
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,7 +169,15 @@ class CameraIntrinsics:
         """
         cv2 = require("cv2")
 
-        store = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+        if not os.path.isfile(path):  # before OpenCV, which would print its own error
+            raise ConfigurationError(f"cannot read camera calibration {path!r}: no such file")
+        try:
+            store = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+        except (cv2.error, SystemError) as err:  # a file OpenCV cannot parse
+            detail = " ".join(str(err.__cause__ or err).split())
+            raise ConfigurationError(
+                f"camera calibration {path!r} is not an OpenCV YAML/XML/JSON file: {detail}"
+            ) from err
         try:
             if not store.isOpened():
                 raise ConfigurationError(f"cannot read camera calibration {path!r}")
@@ -223,6 +262,57 @@ class ArucoSetup:
             raise ConfigurationError(
                 f"dictionary must be a cv2.aruco DICT_* name: {self.dictionary!r}"
             )
+
+    @classmethod
+    def from_files(
+        cls,
+        intrinsics: str | os.PathLike,
+        marker_size: float,
+        markers: int | Mapping[int, Any],
+        camera_to_hand: str | os.PathLike | None = None,
+        **kwargs: Any,
+    ) -> ArucoSetup:
+        """Build from the files a camera setup is kept in.
+
+        Parameters
+        ----------
+        intrinsics : str or Path
+            The camera's calibration, as ``cv2.FileStorage`` writes it (YAML, XML or
+            JSON; :meth:`CameraIntrinsics.from_opencv_file`).
+        marker_size : float
+            Side of the markers' black squares, m.
+        markers : int or mapping of int to array-like, shape (4, 4)
+            One marker id whose frame is the object frame, or ids to ``T_marker_object``.
+        camera_to_hand : str or Path, optional
+            JSON file with ``T_hand_camera`` (:func:`load_transform`); identity if None.
+        **kwargs
+            ``dictionary``, ``flat_markers``.
+
+        Raises
+        ------
+        ConfigurationError
+            A file that cannot be read or holds no valid calibration or transform (the
+            message names the file), or an invalid marker size or id.
+        MissingDependencyError
+            OpenCV is not installed (reading the intrinsics needs it).
+        """
+        if isinstance(markers, bool) or not isinstance(markers, int | Mapping):
+            raise ConfigurationError(
+                f"markers must be a marker id or a mapping of ids to transforms, got {markers!r}"
+            )
+        marker_map = {markers: np.eye(4)} if isinstance(markers, int) else markers
+        hand = (
+            np.eye(4)
+            if camera_to_hand is None
+            else load_transform(camera_to_hand, "camera-to-hand transform")
+        )
+        return cls(
+            CameraIntrinsics.from_opencv_file(intrinsics),
+            marker_size,
+            marker_map,
+            camera_to_hand=hand,
+            **kwargs,
+        )
 
 
 def marker_corners(marker_size: float) -> np.ndarray:
