@@ -18,77 +18,69 @@ horizontal and its y axis up, in the plane the tool turns in, so that the marker
 planar angle is the tool's angle from the horizontal (the paper's ``theta``). Measure
 ``--d-min`` (a grip that holds the tool firmly) and ``--d-max`` (just before it would
 slip out) on your gripper and tool first: the paper's window is 5.5 mm.
+
+The run log is opened first, so that a setup error (a missing port, a camera or file
+that cannot be opened, no marker seen within :data:`~ihmkit.hw.bundle.FIRST_POSE_TIMEOUT`)
+is in it; it is printed as one line naming the failing step, and the script exits with
+status 1.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 
+from ihmkit.errors import SetupError
 from ihmkit.experiments import run_pivot_episode
-from ihmkit.hw.interfaces import GripperBoard, PoseSource
+from ihmkit.hw.bundle import (
+    HandDevices,
+    aruco_camera_steps,
+    board_step,
+    first_pose_step,
+    open_devices,
+    simulated_hand_step,
+)
 from ihmkit.hw.safety import RunLog, read_run_log
-from ihmkit.sim import PivotPlant, pivot_hand
+from ihmkit.sim import PivotPlant, SimClock, pivot_hand
 from ihmkit.sim.plants import paper_tool
 from ihmkit.smc import TABLE_II
 
 CONTACT = TABLE_II.contact_separation  # where Table II's fingertips stop pressing, m
 
 
-@dataclass
-class Hand:
-    """What the episode needs of a hand, real or simulated."""
+def build_hand(args: argparse.Namespace, clock, log: RunLog) -> HandDevices:
+    """Set the hand up: a simulated pivoting hand, or with ``--real`` the board and the
+    camera.
 
-    gripper: GripperBoard
-    pose_source: PoseSource
-    clock: Callable[[], float]
-    sleep: Callable[[float], None]
-
-    def close(self) -> None:
-        for device in (self.pose_source, self.gripper):
-            device.close()
-
-
-def build_hand(args: argparse.Namespace) -> Hand:
-    """A simulated pivoting hand, or with ``--real`` the board and the camera."""
+    Each step is named (:func:`~ihmkit.hw.bundle.open_devices`): a failure says which
+    step failed, is in the run log, and closes what was opened
+    (:class:`~ihmkit.errors.SetupError`). The last step waits for the camera's first
+    fresh pose.
+    """
     if not args.real:
-        plant = PivotPlant(
-            paper_tool(args.tool, mass_scale=args.mass_scale, friction=args.friction),
-            math.radians(args.start_deg),
-        )
-        sim = pivot_hand(plant, seed=args.seed, separation=args.d_min)
-        return Hand(sim.gripper, sim.pose_source, sim.clock, sim.clock.sleep)
-    import numpy as np
+        sleep = clock.sleep
 
-    from ihmkit.hw import ArucoPoseSource, ArucoSetup, CameraIntrinsics, SerialBoard
+        def simulate():
+            plant = PivotPlant(
+                paper_tool(args.tool, mass_scale=args.mass_scale, friction=args.friction),
+                math.radians(args.start_deg),
+            )
+            return pivot_hand(plant, seed=args.seed, separation=args.d_min, clock=clock)
 
-    opened = []
-    try:
-        opened.append(SerialBoard.open(args.board_port, separation_range=(args.d_min, args.d_max)))
-        camera_to_hand = np.eye(4)
-        if args.camera_to_hand:
-            with open(args.camera_to_hand, encoding="utf-8") as fh:
-                camera_to_hand = np.array(json.load(fh), dtype=float)
-        setup = ArucoSetup(
-            CameraIntrinsics.from_opencv_file(args.intrinsics),
-            args.marker_size,
-            {args.marker_id: np.eye(4)},
-            camera_to_hand=camera_to_hand,
-        )
-        camera = ArucoPoseSource.open(args.camera, setup)
-        opened.append(camera)
-        camera.start()
-    except BaseException:
-        for device in reversed(opened):
-            device.close()
-        raise
-    board, camera = opened
-    return Hand(board, camera, time.monotonic, time.sleep)
+        steps = [simulated_hand_step(f"simulated hand pinching {args.tool}", simulate)]
+    else:
+        sleep = time.sleep
+        steps = [
+            board_step(args.board_port, key="gripper", separation_range=(args.d_min, args.d_max)),
+            *aruco_camera_steps(
+                args.camera, args.intrinsics, args.marker_size, args.marker_id,
+                args.camera_to_hand,
+            ),
+        ]  # fmt: skip
+    steps.append(first_pose_step(args.max_pose_age, clock=clock, sleep=sleep))
+    return HandDevices.from_opened(open_devices(steps, log=log), clock=clock, sleep=sleep)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -126,11 +118,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    hand = build_hand(args)
+    clock = time.monotonic if args.real else SimClock()  # the log's clock is the hand's
+    hand: HandDevices | None = None
     wall0 = time.perf_counter()
     try:
-        with RunLog(args.log, clock=hand.clock) as log:
+        log = RunLog(args.log, clock=clock)
+    except OSError as err:
+        print(f"run log      {args.log} cannot be written: {err.strerror or err}")
+        return 1
+    try:
+        with log:  # opened first: it records a failure to set the hand up, too
             log.event("config", **{k: v for k, v in vars(args).items() if k != "camera"})
+            hand = build_hand(args, clock, log)
             episode = run_pivot_episode(
                 hand,
                 math.radians(args.target),
@@ -143,8 +142,13 @@ def main(argv: list[str] | None = None) -> int:
             )
             log.event("episode", reason=episode.reason, dropped=episode.dropped,
                       message=episode.message, **episode.errors_deg())  # fmt: skip
+    except SetupError as err:  # the step and its error, in one line; the log is complete
+        print(f"run log      {args.log} ({len(read_run_log(args.log))} records)")
+        print(f"outcome      FAULT in setup: {err}")
+        return 1
     finally:
-        hand.close()
+        if hand is not None:
+            hand.close()
     wall = time.perf_counter() - wall0
     records = read_run_log(args.log)
     errors = episode.errors_deg()

@@ -12,93 +12,106 @@ Usage::
     python examples/t42_servo.py --object cylinder-3cm --log t42.jsonl
     python examples/t42_servo.py --real --servo-port /dev/ttyUSB0 --camera 0 \
         --intrinsics camera.yaml --camera-to-hand camera_to_hand.json \
-        --marker-size 0.015 --marker-id 7 --log t42.jsonl
+        --marker-size 0.015 --marker-id 7 --calibration t42.json --log t42.jsonl
 
 On the real hand each servo's angle (rad from its centre tick, closing positive: set
 ``--direction`` per servo) pulls its finger's tendon; ``ihmkit hw scan`` finds the ids.
-The camera model for the image features is built from the intrinsics, the
-camera-to-hand transform and ``--camera-height`` (18.5 cm in the paper).
+``--calibration FILE`` loads a versioned calibration file instead
+(:mod:`ihmkit.hw.dynamixel.calibration`: offsets, directions and limits, checked
+against the adapter's serial number and the servos' ids and models). The camera model
+for the image features is built from the intrinsics, the camera-to-hand transform and
+``--camera-height`` (18.5 cm in the paper).
+
+The run log is opened first, so that a setup error (a missing port, a calibration made
+for another hand, a camera or file that cannot be opened, no marker seen within
+:data:`~ihmkit.hw.bundle.FIRST_POSE_TIMEOUT`) is in it; it is printed as one line naming
+the failing step, and the script exits with status 1.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 
+from ihmkit.errors import SetupError
 from ihmkit.experiments import SET_POINTS_XY, run_t42_episode
-from ihmkit.hw.interfaces import PoseSource, ServoBus
+from ihmkit.hw.bundle import (
+    DEVICE_KEYS,
+    HandDevices,
+    SetupStep,
+    first_pose_step,
+    open_devices,
+    servo_bus_steps,
+)
 from ihmkit.hw.safety import RunLog
 from ihmkit.servo import PinholeCamera
-from ihmkit.sim import t42_hand
+from ihmkit.sim import SimClock, t42_hand
 
 NAMES = ("left", "right")
 
 
-@dataclass
-class Hand:
-    """What the episode needs of a hand, real or simulated."""
-
-    bus: ServoBus
-    pose_source: PoseSource
-    clock: Callable[[], float]
-    sleep: Callable[[float], None]
-    camera: PinholeCamera
-
-    def close(self) -> None:
-        for device in (self.pose_source, self.bus):
-            device.close()
-
-
 def open_camera(args: argparse.Namespace):
-    """The real camera: an ArUco pose source and the pinhole model of its features."""
-    import numpy as np
+    """The real camera: an ArUco pose source (started) and the pinhole model of its features."""
+    from ihmkit.hw.camera import ArucoPoseSource, ArucoSetup
 
-    from ihmkit.hw.camera import ArucoPoseSource, ArucoSetup, CameraIntrinsics
-
-    intrinsics = CameraIntrinsics.from_opencv_file(args.intrinsics)
-    camera_to_hand = np.eye(4)
-    if args.camera_to_hand:
-        with open(args.camera_to_hand, encoding="utf-8") as fh:
-            camera_to_hand = np.array(json.load(fh), dtype=float)
-    setup = ArucoSetup(
-        intrinsics, args.marker_size, {args.marker_id: np.eye(4)}, camera_to_hand=camera_to_hand
+    setup = ArucoSetup.from_files(
+        args.intrinsics, args.marker_size, args.marker_id, args.camera_to_hand
     )
-    source = ArucoPoseSource.open(args.camera, setup)
-    source.start()
-    m = intrinsics.matrix
+    m, camera_to_hand = setup.intrinsics.matrix, setup.camera_to_hand
     model = PinholeCamera(
         fx=float(m[0, 0]), fy=float(m[1, 1]), cx=float(m[0, 2]), cy=float(m[1, 2]),
         distance=args.camera_height, origin_x=float(camera_to_hand[0, 3]),
         origin_y=float(camera_to_hand[1, 3]),
         yaw=math.atan2(camera_to_hand[1, 0], camera_to_hand[0, 0]),
     )  # fmt: skip
+    source = ArucoPoseSource.open(args.camera, setup)
+    try:
+        source.start()
+    except BaseException:
+        source.close()
+        raise
     return source, model
 
 
-def build_hand(args: argparse.Namespace) -> Hand:
-    """A simulated T42, or with ``--real`` two RX servos and the camera."""
-    if not args.real:
-        sim = t42_hand(args.object, seed=args.seed)
-        return Hand(sim.bus, sim.pose_source, sim.clock, sim.clock.sleep, sim.pose_source.camera)
-    from ihmkit.hw.control_table import MotorConfig
-    from ihmkit.hw.dynamixel import DynamixelBus
+def build_hand(args: argparse.Namespace, clock, log: RunLog) -> tuple[HandDevices, PinholeCamera]:
+    """Set the hand up: a simulated T42, or with ``--real`` two RX servos and the camera.
 
-    motors = [
-        MotorConfig(name, ident, args.model, direction=direction, position_limits=(-1.0, 2.0))
-        for name, ident, direction in zip(NAMES, args.ids, args.direction, strict=True)
-    ]
-    bus = DynamixelBus.open(args.servo_port, args.servo_baud, motors, protocol=1.0)
-    try:
-        source, model = open_camera(args)
-    except BaseException:
-        bus.close()
-        raise
-    return Hand(bus, source, time.monotonic, time.sleep, model)
+    Returns the devices and the camera model of the image features. Each step is named
+    (:func:`~ihmkit.hw.bundle.open_devices`): a failure says which step failed, is in the
+    run log, and closes what was opened (:class:`~ihmkit.errors.SetupError`). The last
+    step waits for the camera's first fresh pose.
+    """
+    if not args.real:
+        sleep = clock.sleep
+
+        def simulate(got):
+            sim = t42_hand(args.object, seed=args.seed, clock=clock)
+            return (*HandDevices.from_hand(sim).parts(), sim.pose_source.camera)
+
+        steps = [SetupStep((*DEVICE_KEYS, "camera_model"), "simulated T42", simulate)]
+    else:
+        from ihmkit.hw.dynamixel.control_table import MotorConfig
+
+        sleep = time.sleep
+        motors = [
+            MotorConfig(name, ident, args.model, direction=direction, position_limits=(-1.0, 2.0))
+            for name, ident, direction in zip(NAMES, args.ids, args.direction, strict=True)
+        ]
+        steps = [
+            *servo_bus_steps(
+                args.servo_port, args.servo_baud, motors, calibration=args.calibration,
+                protocol=1.0,
+            ),
+            SetupStep(
+                ("pose_source", "camera_model"), f"camera {args.camera!r}",
+                lambda got: open_camera(args),
+            ),
+        ]  # fmt: skip
+    steps.append(first_pose_step(args.max_pose_age, clock=clock, sleep=sleep))
+    opened = open_devices(steps, log=log)
+    return HandDevices.from_opened(opened, clock=clock, sleep=sleep), opened["camera_model"]
 
 
 def _pair(kind):
@@ -129,6 +142,11 @@ def main(argv: list[str] | None = None) -> int:
     real.add_argument("--model", default="RX-28", help="servo model, default %(default)s")
     real.add_argument("--ids", type=_pair(int), default=[1, 2], help="q1,q2 ids (1,2)")
     real.add_argument("--direction", type=_pair(int), default=[1, 1], help="+-1 each (1,1)")
+    real.add_argument(
+        "--calibration",
+        help="servo calibration file (ihmkit.hw.dynamixel.calibration, versioned JSON): "
+        "offsets, directions and limits, instead of --direction and the default limits",
+    )
     real.add_argument("--camera", help="camera index (0) or device/video path")
     real.add_argument("--intrinsics", help="OpenCV camera calibration file")
     real.add_argument("--camera-to-hand", help="JSON 4x4 camera-to-hand transform")
@@ -145,22 +163,34 @@ def main(argv: list[str] | None = None) -> int:
         if args.camera.isdigit():
             args.camera = int(args.camera)
 
-    hand = build_hand(args)
+    clock = time.monotonic if args.real else SimClock()  # the log's clock is the hand's
+    hand: HandDevices | None = None
     wall0 = time.perf_counter()
     try:
-        with RunLog(args.log, clock=hand.clock) as log:
+        log = RunLog(args.log, clock=clock)
+    except OSError as err:
+        print(f"run log      {args.log} cannot be written: {err.strerror or err}")
+        return 1
+    try:
+        with log:  # opened first: it records a failure to set the hand up, too
             log.event("config", real=args.real, object=args.object, adaptive=args.adaptive)
-            start = _first_features(hand, args.max_pose_age)
+            hand, camera = build_hand(args, clock, log)
+            start = _first_features(hand, camera, args.max_pose_age)
             set_points = [
                 (start[0] + args.scale * du, start[1] + args.scale * dv)
                 for du, dv in SET_POINTS_XY[: args.set_points]
             ]
             result = run_t42_episode(
-                hand, set_points, camera=hand.camera, adaptive=args.adaptive, log=log,
+                hand, set_points, camera=camera, adaptive=args.adaptive, log=log,
                 max_pose_age=args.max_pose_age,
             )  # fmt: skip
+    except SetupError as err:  # the step and its error, in one line; the log is complete
+        print(f"run log      {args.log}")
+        print(f"outcome      FAULT in setup: {err}")
+        return 1
     finally:
-        hand.close()
+        if hand is not None:
+            hand.close()
     wall = time.perf_counter() - wall0
     g = result.gains
     print(f"run log      {args.log}")
@@ -178,15 +208,9 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if result.reached_all else 1
 
 
-def _first_features(hand: Hand, max_age: float, wait: float = 2.0):
-    deadline = hand.clock() + wait
-    while True:
-        try:
-            return hand.camera.features(hand.pose_source.latest(max_age).pose)
-        except Exception:
-            if hand.clock() >= deadline:
-                raise
-            hand.sleep(1.0 / 30.0)
+def _first_features(hand: HandDevices, camera: PinholeCamera, max_age: float):
+    """The image features of the object's pose now (the setup waited for the first)."""
+    return camera.features(hand.pose_source.latest(max_age).pose)
 
 
 if __name__ == "__main__":

@@ -12,44 +12,46 @@ Usage::
     python examples/vf_hand.py --real --servo-port /dev/u2d2 \\
         --board-port /dev/ihmkit-friction --camera 0 --intrinsics camera.yaml \\
         --camera-to-hand camera_to_hand.json --marker-size 0.02 --marker-id 7 \\
-        --object square:0.025 --goal 0.10,0.10,0 --method hybrid --log vf_hand.jsonl
+        --calibration hand.json --object square:0.025 --goal 0.10,0.10,0 \\
+        --method hybrid --log vf_hand.jsonl
 
 States are ``d_left,d_right,orientation_deg`` (m, m, degrees of the object relative to
 the left finger). On the real hand the servos' calibration must make each motor read
-its finger angle (VF paper, Fig. 2: rad from the palm's +x axis), and the camera's
-calibration must put the marker at the object's centre in the hand frame.
+its finger angle (VF paper, Fig. 2: rad from the palm's +x axis): ``--calibration
+FILE`` loads a versioned calibration file (:mod:`ihmkit.hw.dynamixel.calibration`:
+offsets, directions, limits, checked against the adapter's serial number and the
+servos' ids and models); without it the finger limits of the VF hand are used. The
+camera's calibration must put the marker at the object's centre in the hand frame.
+
+The run log is opened first, so that a setup error (a missing port, a calibration made
+for another hand, a camera or file that cannot be opened, no marker seen within
+:data:`~ihmkit.hw.bundle.FIRST_POSE_TIMEOUT`) is in it; it is printed as one line naming
+the failing step, and the script exits with status 1.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 
+from ihmkit.errors import SetupError
 from ihmkit.experiments import METHODS, object_from_spec, run_vf_episode
-from ihmkit.hw.interfaces import FrictionBoard, PoseSource, ServoBus
+from ihmkit.hw.bundle import (
+    DEVICE_KEYS,
+    HandDevices,
+    SetupStep,
+    aruco_camera_steps,
+    board_step,
+    first_pose_step,
+    open_devices,
+    servo_bus_steps,
+)
+from ihmkit.hw.safety import RunLog
 from ihmkit.kinematics import VFGrasp, VFHand
+from ihmkit.sim import SimClock
 from ihmkit.state import FingerSpaceState
-
-
-@dataclass
-class Hand:
-    """What an episode needs of a hand, real or simulated."""
-
-    bus: ServoBus
-    friction_board: FrictionBoard
-    pose_source: PoseSource
-    clock: Callable[[], float]
-    sleep: Callable[[float], None]
-    true_pose: Callable[[], object] | None = None
-
-    def close(self) -> None:
-        for device in (self.pose_source, self.friction_board, self.bus):
-            device.close()
 
 
 def parse_state(text: str, grasp: VFGrasp, label: str) -> FingerSpaceState:
@@ -60,69 +62,62 @@ def parse_state(text: str, grasp: VFGrasp, label: str) -> FingerSpaceState:
     return FingerSpaceState(dl, dr, grasp.face_for_orientation(math.radians(deg)))
 
 
-def build_hand(args: argparse.Namespace, grasp: VFGrasp) -> Hand:
-    """The simulated VF hand, or with ``--real`` the hardware."""
+def build_hand(args: argparse.Namespace, grasp: VFGrasp, clock, log: RunLog):
+    """Set the hand up: the simulated VF hand, or with ``--real`` the hardware.
+
+    Returns the devices and, for the simulation, a function giving the object's true
+    pose (None for the real hand). Each step is named
+    (:func:`~ihmkit.hw.bundle.open_devices`): a failure says which step failed, is in the
+    run log, and closes what was opened (:class:`~ihmkit.errors.SetupError`). The last
+    step waits for the camera's first fresh pose.
+    """
     if not args.real:
         from ihmkit.sim import vf_sim_hand
 
-        sim = vf_sim_hand(grasp, parse_state(args.start, grasp, "start"), seed=args.seed)
-        return Hand(
-            sim.bus,
-            sim.friction_board,
-            sim.pose_source,
-            sim.clock,
-            sim.clock.sleep,
-            lambda: sim.true_pose,
-        )
-    import numpy as np
+        sleep = clock.sleep
+        start = parse_state(args.start, grasp, "start")
 
-    from ihmkit.hw.board import SerialBoard
-    from ihmkit.hw.camera import ArucoPoseSource, ArucoSetup, CameraIntrinsics
-    from ihmkit.hw.control_table import MotorConfig
-    from ihmkit.hw.dynamixel import DynamixelBus
+        def simulate(got):
+            sim = vf_sim_hand(grasp, start, seed=args.seed, clock=clock)
+            return (*HandDevices.from_hand(sim).parts(), lambda: sim.true_pose)
 
-    hand = grasp.hand
-    inside = 0.05  # rad: a servo's range ends at 0 and 2 pi; the finger limits may touch pi
+        steps = [SetupStep((*DEVICE_KEYS, "true_pose"), "simulated VF hand", simulate)]
+    else:
+        from ihmkit.hw.dynamixel.control_table import MotorConfig
 
-    def servo_limits(lo: float, hi: float) -> tuple[float, float]:
-        return max(lo, inside), min(hi, math.pi - inside)
+        sleep = time.sleep
+        hand = grasp.hand
+        inside = 0.05  # rad: a servo's range ends at 0 and 2 pi; the finger limits may touch pi
 
-    motors = [
-        MotorConfig(
-            name,
-            motor_id,
-            "XM430-W350",
-            position_limits=servo_limits(*limits),
-            current_limit=args.current_limit,
-        )
-        for name, motor_id, limits in (
-            ("left", args.left_id, hand.theta_left_limits),
-            ("right", args.right_id, hand.theta_right_limits),
-        )
-    ]
-    opened = []
-    try:
-        opened.append(DynamixelBus.open(args.servo_port, args.servo_baud, motors))
-        opened.append(SerialBoard.open(args.board_port))
-        camera_to_hand = np.eye(4)
-        if args.camera_to_hand:
-            with open(args.camera_to_hand, encoding="utf-8") as fh:
-                camera_to_hand = np.array(json.load(fh), dtype=float)
-        setup = ArucoSetup(
-            CameraIntrinsics.from_opencv_file(args.intrinsics),
-            args.marker_size,
-            {args.marker_id: np.eye(4)},
-            camera_to_hand=camera_to_hand,
-        )
-        camera = ArucoPoseSource.open(args.camera, setup)
-        opened.append(camera)
-        camera.start()
-    except BaseException:
-        for device in reversed(opened):
-            device.close()
-        raise
-    bus, board, camera = opened
-    return Hand(bus, board, camera, time.monotonic, time.sleep)
+        def servo_limits(lo: float, hi: float) -> tuple[float, float]:
+            return max(lo, inside), min(hi, math.pi - inside)
+
+        motors = [
+            MotorConfig(
+                name,
+                motor_id,
+                "XM430-W350",
+                position_limits=servo_limits(*limits),
+                current_limit=args.current_limit,
+            )
+            for name, motor_id, limits in (
+                ("left", args.left_id, hand.theta_left_limits),
+                ("right", args.right_id, hand.theta_right_limits),
+            )
+        ]
+        steps = [
+            *servo_bus_steps(
+                args.servo_port, args.servo_baud, motors, calibration=args.calibration
+            ),
+            board_step(args.board_port),
+            *aruco_camera_steps(
+                args.camera, args.intrinsics, args.marker_size, args.marker_id,
+                args.camera_to_hand,
+            ),
+        ]  # fmt: skip
+    steps.append(first_pose_step(args.max_pose_age, clock=clock, sleep=sleep))
+    opened = open_devices(steps, log=log)
+    return HandDevices.from_opened(opened, clock=clock, sleep=sleep), opened.get("true_pose")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -146,6 +141,10 @@ def main(argv: list[str] | None = None) -> int:
     real.add_argument("--left-id", type=int, default=20, help="default %(default)s")
     real.add_argument("--right-id", type=int, default=21, help="default %(default)s")
     real.add_argument("--current-limit", type=float, default=1.0, help="A, default %(default)s")
+    real.add_argument(
+        "--calibration",
+        help="servo calibration file (ihmkit.hw.dynamixel.calibration, versioned JSON)",
+    )
     real.add_argument("--board-port", help="friction board, e.g. /dev/ihmkit-friction")
     real.add_argument("--camera", help="camera index (0) or device/video path")
     real.add_argument("--intrinsics", help="OpenCV camera calibration file (YAML/XML/JSON)")
@@ -164,16 +163,29 @@ def main(argv: list[str] | None = None) -> int:
 
     grasp = VFGrasp(VFHand(), object_from_spec(args.object))
     goal = parse_state(args.goal, grasp, "goal")
-    hand = build_hand(args, grasp)
+    clock = time.monotonic if args.real else SimClock()  # the log's clock is the hand's
+    try:
+        log = RunLog(args.log, clock=clock)  # opened first: it records a failed setup too
+    except OSError as err:
+        print(f"run log      {args.log} cannot be written: {err.strerror or err}")
+        return 1
+    hand: HandDevices | None = None
     wall = time.perf_counter()
     try:
+        hand, true_pose_of = build_hand(args, grasp, clock, log)
         result = run_vf_episode(
-            hand, grasp, goal, args.method, log=args.log, timeout=args.timeout,
+            hand, grasp, goal, args.method, log=log, timeout=args.timeout,
             max_pose_age=args.max_pose_age,
         )  # fmt: skip
-        true_pose = hand.true_pose() if hand.true_pose is not None else None
+        true_pose = true_pose_of() if true_pose_of is not None else None
+    except SetupError as err:  # the step and its error, in one line; the log is complete
+        print(f"run log      {args.log}")
+        print(f"outcome      FAULT in setup: {err}")
+        return 1
     finally:
-        hand.close()
+        if hand is not None:
+            hand.close()
+        log.close()
     wall = time.perf_counter() - wall
 
     def cm(v):
