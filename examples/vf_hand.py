@@ -172,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     hand: HandDevices | None = None
     wall = time.perf_counter()
     try:
+        log.event("options", **vars(args))  # the episode logs its own config and result
         hand, true_pose_of = build_hand(args, grasp, clock, log)
         result = run_vf_episode(
             hand, grasp, goal, args.method, log=log, timeout=args.timeout,
@@ -179,6 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         )  # fmt: skip
         true_pose = true_pose_of() if true_pose_of is not None else None
     except SetupError as err:  # the step and its error, in one line; the log is complete
+        log.event("end", outcome="error", error_type=type(err).__name__, message=str(err))
         print(f"run log      {args.log}")
         print(f"outcome      FAULT in setup: {err}")
         return 1
