@@ -151,7 +151,7 @@ def test_board_steps_open_the_board_as_friction_board_or_gripper():
 def camera_files(tmp_path):
     """A rendered video of marker 7 at (30, 90) mm, its intrinsics and extrinsics."""
     cv2 = pytest.importorskip("cv2")
-    from ..test_camera import CAMERA_TO_HAND, HEIGHT, INTRINSICS, MARKER, WIDTH, render
+    from .test_camera import CAMERA_TO_HAND, HEIGHT, INTRINSICS, MARKER, WIDTH, render
 
     hand_to_object = np.eye(4)
     hand_to_object[:3, 3] = [0.03, 0.09, 0.0]

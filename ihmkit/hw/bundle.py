@@ -45,15 +45,15 @@ camera-to-hand file, marker) and :func:`first_pose_step`. Example::
         raise SystemExit(f"setup failed: {err}")   # one line: the step and its error
 """
 
-from ihmkit.hw.bundle._devices import (
+from ihmkit.hw._bundle_devices import (
     DEVICE_KEYS,
     FIRST_POSE_POLL,
     FIRST_POSE_TIMEOUT,
     HandDevices,
     wait_for_pose,
 )
-from ihmkit.hw.bundle._setup import SetupStep, open_devices
-from ihmkit.hw.bundle._steps import (
+from ihmkit.hw._bundle_setup import SetupStep, open_devices
+from ihmkit.hw._bundle_steps import (
     aruco_camera_steps,
     board_step,
     first_pose_step,

@@ -10,13 +10,13 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from ihmkit.errors import ConfigurationError
-from ihmkit.hw.bundle._devices import (
+from ihmkit.hw._bundle_devices import (
     DEVICE_KEYS,
     FIRST_POSE_TIMEOUT,
     HandDevices,
     wait_for_pose,
 )
-from ihmkit.hw.bundle._setup import SetupStep
+from ihmkit.hw._bundle_setup import SetupStep
 from ihmkit.hw.interfaces import Clock
 
 __all__ = [
