@@ -3,6 +3,7 @@ the wait for a camera's first fresh pose (:data:`FIRST_POSE_TIMEOUT`)."""
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -192,8 +193,20 @@ class HandDevices:
         sleep: Callable[[float], None] = time.sleep,
     ) -> HandDevices:
         """The devices among :func:`~ihmkit.hw.bundle.open_devices`' results: those under
-        the keys of :data:`DEVICE_KEYS` (other keys, such as a calibration, are ignored)."""
-        return cls(**{k: opened.get(k) for k in DEVICE_KEYS}, clock=clock, sleep=sleep)
+        the keys of :data:`DEVICE_KEYS` (other keys, such as a calibration, are ignored).
+
+        When they do not make a bundle (a device under the wrong key), every one of them
+        is closed before the :class:`~ihmkit.errors.ConfigurationError` is raised: the
+        setup handed them over open.
+        """
+        devices = {k: opened.get(k) for k in DEVICE_KEYS}
+        try:
+            return cls(**devices, clock=clock, sleep=sleep)
+        except BaseException:
+            for device in reversed([d for d in devices.values() if d is not None]):
+                with contextlib.suppress(Exception):  # the bundle's error is the one to see
+                    device.close()
+            raise
 
     def parts(self) -> tuple[Any, ...]:
         """The four device fields in :data:`DEVICE_KEYS` order, None where absent (what a

@@ -143,6 +143,15 @@ def test_from_opened_takes_the_device_keys_and_ignores_the_rest():
     assert DEVICE_KEYS == ("bus", "friction_board", "gripper", "pose_source")
 
 
+def test_from_opened_closes_what_it_was_handed_when_they_make_no_bundle():
+    closed = []
+    p = parts(closed)
+    opened = {"bus": p["pose_source"], "gripper": p["gripper"]}  # a camera as the bus
+    with pytest.raises(ConfigurationError, match="bus must be a ServoBus"):
+        HandDevices.from_opened(opened)
+    assert closed == ["gripper", "pose_source"]
+
+
 def test_wait_for_pose_returns_the_first_fresh_pose_on_the_hands_clock():
     clock = SimClock()
     source = FakePoseSource(clock)
