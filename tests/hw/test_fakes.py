@@ -462,3 +462,56 @@ def test_fake_current_based_position_limit_is_a_magnitude_set_on_mode_change():
     # the loop closes on its goal (it never runs away from it)
     assert bus.read_positions()["a"] == pytest.approx(goal, abs=1e-3)
     assert bus.read_currents()["a"] == pytest.approx(0.0, abs=0.02)
+
+
+def test_fake_motor_old_positional_arguments_are_deprecated():
+    # the order of e624c71: name, id, min_position, max_position, max_velocity, max_current,
+    # time_constant, position, bus_watchdog
+    with pytest.warns(DeprecationWarning, match="positional") as record:
+        m = FakeMotor("a", 1, -1.0, 1.0, 2.0, 1.5, 0.02, 0.5, 0.1)
+    assert len(record) == 1  # one warning for the call, not one per argument
+    assert record[0].filename == __file__  # points at the caller
+    assert m.position_limits == (-1.0, 1.0)
+    assert (m.velocity_limit, m.current_limit) == (2.0, 1.5)
+    assert (m.time_constant, m.position, m.bus_watchdog) == (0.02, 0.5, 0.1)
+    with pytest.warns(DeprecationWarning, match="positional"):
+        short = FakeMotor("a", 1, -1.0, 1.0)
+    assert short.position_limits == (-1.0, 1.0)
+    assert short.velocity_limit == 4.8  # the rest keep their defaults
+    with pytest.warns(DeprecationWarning, match="positional"):
+        mixed = FakeMotor("a", 1, -1.0, current_limit=1.0)
+    assert mixed.position_limits == (-1.0, math.pi)
+    assert mixed.current_limit == 1.0
+
+
+def test_fake_motor_old_positional_arguments_refuse_clashes_and_extras():
+    with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="multiple values"):
+        FakeMotor("a", 1, -1.0, min_position=-2.0)
+    with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="multiple values"):
+        FakeMotor("a", 1, -1.0, 1.0, 2.0, 1.5, 0.02, time_constant=0.1)
+    with pytest.raises(TypeError, match="at most 9 positional"):
+        FakeMotor("a", 1, -1.0, 1.0, 2.0, 1.5, 0.02, 0.5, 0.1, 7.0)
+    with pytest.warns(DeprecationWarning), pytest.raises(ConfigurationError):
+        FakeMotor("a", 1, 1.0, -1.0)  # still validated: lo < hi
+
+
+@pytest.mark.parametrize(
+    ("old", "value"),
+    [("min_position", -1.0), ("max_position", 2.0), ("max_current", 1.5)],
+    ids=["min_position", "max_position", "max_current"],
+)
+def test_fake_motor_old_attribute_names_are_deprecated_read_only(old, value):
+    m = FakeMotor("a", 1, position_limits=(-1.0, 2.0), current_limit=1.5)
+    with pytest.warns(DeprecationWarning, match=old) as record:
+        assert getattr(m, old) == value
+    assert record[0].filename == __file__
+    # read-only: a frozen slots dataclass refuses the write (Python 3.11's frozen
+    # __setattr__ raises TypeError for a name that is not a field, later ones AttributeError)
+    with pytest.raises((AttributeError, TypeError)):
+        setattr(m, old, 0.0)
+    assert (m.position_limits, m.current_limit) == ((-1.0, 2.0), 1.5)
+
+
+def test_fake_motor_max_velocity_is_the_limit_in_force_without_warning():
+    # as MotorConfig.max_velocity: a current name, not a deprecated one
+    assert FakeMotor("a", 1, velocity_limit=2.5).max_velocity == 2.5

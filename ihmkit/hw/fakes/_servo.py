@@ -32,6 +32,18 @@ _DEPRECATED_FIELDS = {
     "max_velocity": "velocity_limit",
     "max_current": "current_limit",
 }
+# The positional order of FakeMotor's fields after ``id`` before they became keyword-only
+# (ihmkit 0.x, commit e624c71); accepted for one release with a DeprecationWarning.
+_OLD_POSITIONAL = (
+    "min_position",
+    "max_position",
+    "max_velocity",
+    "max_current",
+    "time_constant",
+    "position",
+    "bus_watchdog",
+)
+_KEPT_DEFAULTS = {"time_constant": 0.05, "position": 0.0, "bus_watchdog": None}
 
 
 @dataclass(frozen=True, slots=True, init=False)
@@ -69,6 +81,17 @@ class FakeMotor:
     min_position, max_position, max_velocity, max_current : float, optional
         Deprecated names of ``position_limits``, ``velocity_limit`` and
         ``current_limit`` (DeprecationWarning); removed in the next release.
+    *legacy : float, optional
+        Deprecated: the old positional arguments after ``id``, in their old order
+        ``min_position, max_position, max_velocity, max_current, time_constant, position,
+        bus_watchdog`` (DeprecationWarning); removed in the next release. Pass them by
+        keyword with the new names instead.
+
+    Notes
+    -----
+    :attr:`max_velocity` is the velocity limit in force, as on ``MotorConfig`` (not
+    deprecated). :attr:`min_position`, :attr:`max_position` and :attr:`max_current` are
+    deprecated read-only aliases of ``position_limits`` and ``current_limit``.
     """
 
     name: str
@@ -85,7 +108,7 @@ class FakeMotor:
         self,
         name: str,
         id: int,  # noqa: A002 - the name MotorConfig uses
-        *,
+        *legacy: float | None,
         position_limits: tuple[float, float] = (-math.pi, math.pi),
         velocity_limit: float = 4.8,
         current_limit: float = 3.2,
@@ -98,7 +121,37 @@ class FakeMotor:
         unknown = sorted(set(deprecated) - set(_DEPRECATED_FIELDS))
         if unknown:
             raise TypeError(f"FakeMotor() got unexpected keyword arguments {unknown}")
+        if legacy:
+            if len(legacy) > len(_OLD_POSITIONAL):
+                raise TypeError(
+                    f"FakeMotor() takes at most {2 + len(_OLD_POSITIONAL)} positional "
+                    f"arguments, got {2 + len(legacy)}"
+                )
+            named = _OLD_POSITIONAL[: len(legacy)]
+            warnings.warn(
+                f"FakeMotor(name, id, {', '.join(named)}) with positional arguments after id "
+                "is deprecated; pass keywords (position_limits=(lo, hi), velocity_limit, "
+                "current_limit, time_constant, position, bus_watchdog)",
+                DeprecationWarning,
+                stacklevel=2,
+            )
+            kept = {"time_constant": time_constant, "position": position}
+            kept["bus_watchdog"] = bus_watchdog
+            for field_name, value in zip(named, legacy, strict=True):
+                if field_name in deprecated or (
+                    field_name in kept and kept[field_name] != _KEPT_DEFAULTS[field_name]
+                ):
+                    raise TypeError(f"FakeMotor() got multiple values for {field_name!r}")
+                if field_name in kept:
+                    kept[field_name] = value
+                else:
+                    deprecated[field_name] = value
+            time_constant = kept["time_constant"]
+            position = kept["position"]
+            bus_watchdog = kept["bus_watchdog"]
         for old in deprecated:
+            if legacy and old in _OLD_POSITIONAL[: len(legacy)]:
+                continue  # warned above, once
             warnings.warn(
                 f"FakeMotor({old}=...) is deprecated; pass {_DEPRECATED_FIELDS[old]} "
                 "(the field names of MotorConfig)",
@@ -161,6 +214,32 @@ class FakeMotor:
     def max_velocity(self) -> float:
         """The velocity limit in force, rad/s (as :attr:`MotorConfig.max_velocity`)."""
         return self.velocity_limit
+
+    @property
+    def min_position(self) -> float:
+        """Deprecated: ``position_limits[0]``, rad (removed in the next release)."""
+        _warn_attribute("min_position", "position_limits[0]")
+        return self.position_limits[0]
+
+    @property
+    def max_position(self) -> float:
+        """Deprecated: ``position_limits[1]``, rad (removed in the next release)."""
+        _warn_attribute("max_position", "position_limits[1]")
+        return self.position_limits[1]
+
+    @property
+    def max_current(self) -> float:
+        """Deprecated: ``current_limit``, A (removed in the next release)."""
+        _warn_attribute("max_current", "current_limit")
+        return self.current_limit
+
+
+def _warn_attribute(old: str, new: str) -> None:
+    warnings.warn(
+        f"FakeMotor.{old} is deprecated; read FakeMotor.{new} (the field names of MotorConfig)",
+        DeprecationWarning,
+        stacklevel=3,
+    )
 
 
 class _Servo:
