@@ -85,8 +85,8 @@ def build_hand(args: argparse.Namespace) -> Hand:
     if not args.real:
         sim = t42_hand(args.object, seed=args.seed)
         return Hand(sim.bus, sim.pose_source, sim.clock, sim.clock.sleep, sim.pose_source.camera)
-    from ihmkit.hw.control_table import MotorConfig
     from ihmkit.hw.dynamixel import DynamixelBus
+    from ihmkit.hw.dynamixel.control_table import MotorConfig
 
     motors = [
         MotorConfig(name, ident, args.model, direction=direction, position_limits=(-1.0, 2.0))

@@ -78,8 +78,8 @@ def build_hand(args: argparse.Namespace, grasp: VFGrasp) -> Hand:
 
     from ihmkit.hw.board import SerialBoard
     from ihmkit.hw.camera import ArucoPoseSource, ArucoSetup, CameraIntrinsics
-    from ihmkit.hw.control_table import MotorConfig
     from ihmkit.hw.dynamixel import DynamixelBus
+    from ihmkit.hw.dynamixel.control_table import MotorConfig
 
     hand = grasp.hand
     inside = 0.05  # rad: a servo's range ends at 0 and 2 pi; the finger limits may touch pi

@@ -15,7 +15,7 @@ Usage::
 
 On the real hand the servos' calibration must make each motor read its finger angle
 (VF paper, Fig. 2: rad from the palm's +x axis): ``--calibration FILE`` loads a
-versioned calibration file (:mod:`ihmkit.hw.calibration`: offsets, directions,
+versioned calibration file (:mod:`ihmkit.hw.dynamixel.calibration`: offsets, directions,
 limits, checked against the adapter's serial number and the servos' ids and models);
 without it the offsets, directions and limits below are used. See ``ihmkit hw scan``.
 
@@ -86,10 +86,10 @@ def build_hand(args: argparse.Namespace, steps: list[str]) -> Hand:
     import numpy as np
 
     from ihmkit.hw.board import SerialBoard
-    from ihmkit.hw.calibration import load_calibration
     from ihmkit.hw.camera import ArucoPoseSource, ArucoSetup, CameraIntrinsics
-    from ihmkit.hw.control_table import MotorConfig
     from ihmkit.hw.dynamixel import DynamixelBus
+    from ihmkit.hw.dynamixel.calibration import load_calibration
+    from ihmkit.hw.dynamixel.control_table import MotorConfig
 
     motors = [
         MotorConfig(
@@ -235,7 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     real.add_argument("--right-id", type=int, default=21, help="default %(default)s")
     real.add_argument("--current-limit", type=float, default=0.5, help="A, default %(default)s")
     real.add_argument(
-        "--calibration", help="servo calibration file (ihmkit.hw.calibration, versioned JSON)"
+        "--calibration",
+        help="servo calibration file (ihmkit.hw.dynamixel.calibration, versioned JSON)",
     )
     real.add_argument("--board-port", help="friction board, e.g. /dev/ihmkit-friction")
     real.add_argument("--camera", help="camera index (0) or device/video path")

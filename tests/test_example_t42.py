@@ -62,7 +62,7 @@ def test_t42_servo_simulated(tmp_path, monkeypatch, capsys):
 
 def test_t42_servo_real_path_on_the_protocol_1_emulator(tmp_path, monkeypatch, capsys):
     pytest.importorskip("dynamixel_sdk")
-    from ihmkit.hw.dxl_emulator import DxlEmulator
+    from ihmkit.hw.dynamixel.emulator import DxlEmulator
 
     module = load(monkeypatch)
     start = 512 + round(t42_pinch_angle("cylinder-3cm") / RX_TICK)

@@ -84,7 +84,7 @@ def hand_rig(tmp_path, request):
 
 def emulated_hand(left_deg=110.0, right_deg=70.0):
     from ihmkit.hw.board import BoardEmulator
-    from ihmkit.hw.dxl_emulator import DxlEmulator
+    from ihmkit.hw.dynamixel.emulator import DxlEmulator
 
     servos = DxlEmulator(
         {20: "XM430-W350", 21: "XM430-W350"},
@@ -244,7 +244,7 @@ def test_a_vanished_servo_port_says_the_end_policy_failed(hand_rig, monkeypatch,
 
 
 def test_calibration_file_is_loaded(hand_rig, monkeypatch, capsys):
-    from ihmkit.hw.calibration import Calibration, MotorCalibration, save_calibration
+    from ihmkit.hw.dynamixel.calibration import Calibration, MotorCalibration, save_calibration
 
     def entry(name, dxl_id, centre, offset):
         limits = (math.radians(centre - 40), math.radians(centre + 40))
@@ -316,8 +316,8 @@ def test_vf_hand_on_emulated_hardware(tmp_path, monkeypatch, capsys):
     the timeout), and ends safely with the log complete."""
     cv2 = pytest.importorskip("cv2")
     from ihmkit.experiments import object_from_spec
-    from ihmkit.hw.board_emulator import BoardEmulator
-    from ihmkit.hw.dxl_emulator import DxlEmulator
+    from ihmkit.hw.board.emulator import BoardEmulator
+    from ihmkit.hw.dynamixel.emulator import DxlEmulator
     from ihmkit.kinematics import VFGrasp, VFHand
     from ihmkit.state import FingerSpaceState
 

@@ -1,11 +1,23 @@
-"""Alias of :mod:`ihmkit.hw.board.protocol` (the board's line protocol), kept for old imports.
+"""Deprecated alias of :mod:`ihmkit.hw.board.protocol`; removed in the next release.
 
-``import ihmkit.hw.board_protocol`` gives the very module object of
-:mod:`ihmkit.hw.board.protocol`; new code imports that path.
+The module moved into its device's package (the board's line protocol).
+``import ihmkit.hw.board_protocol`` and ``from ihmkit.hw.board_protocol import ...`` keep
+working for one release and warn (``DeprecationWarning``) naming the new path. This
+module *is* the new one (the same object in ``sys.modules``), so every name, private
+ones included, is the same. New code imports :mod:`ihmkit.hw.board.protocol`.
 """
 
 import sys
+import warnings
 
-from ihmkit.hw.board import protocol as _protocol
+from ihmkit.hw.board import protocol as _module
 
-sys.modules[__name__] = _protocol
+# Warned when this module is first imported (Python caches it); stacklevel 2 names the
+# importing line, as the warnings module skips the import machinery's frames.
+warnings.warn(
+    "ihmkit.hw.board_protocol is deprecated and will be removed in the next release; "
+    "import ihmkit.hw.board.protocol",
+    DeprecationWarning,
+    stacklevel=2,
+)
+sys.modules[__name__] = _module

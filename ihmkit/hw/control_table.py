@@ -1,13 +1,23 @@
-"""Alias of :mod:`ihmkit.hw.dynamixel.control_table` (the Dynamixel control tables and MotorConfig).
+"""Deprecated alias of :mod:`ihmkit.hw.dynamixel.control_table`; removed in the next release.
 
-Kept so that ``import ihmkit.hw.control_table`` and ``from ihmkit.hw.control_table import ...`` keep
-working; new code imports :mod:`ihmkit.hw.dynamixel.control_table`. This module *is* that
-module (the same object in ``sys.modules``), so every name, private ones included,
-is the same.
+The module moved into its device's package (the control tables and MotorConfig).
+``import ihmkit.hw.control_table`` and ``from ihmkit.hw.control_table import ...`` keep
+working for one release and warn (``DeprecationWarning``) naming the new path. This
+module *is* the new one (the same object in ``sys.modules``), so every name, private
+ones included, is the same. New code imports :mod:`ihmkit.hw.dynamixel.control_table`.
 """
 
 import sys
+import warnings
 
 from ihmkit.hw.dynamixel import control_table as _module
 
+# Warned when this module is first imported (Python caches it); stacklevel 2 names the
+# importing line, as the warnings module skips the import machinery's frames.
+warnings.warn(
+    "ihmkit.hw.control_table is deprecated and will be removed in the next release; "
+    "import ihmkit.hw.dynamixel.control_table",
+    DeprecationWarning,
+    stacklevel=2,
+)
 sys.modules[__name__] = _module

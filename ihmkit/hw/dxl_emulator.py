@@ -1,13 +1,23 @@
-"""Alias of :mod:`ihmkit.hw.dynamixel.emulator` (the Dynamixel servo emulator (DxlEmulator)).
+"""Deprecated alias of :mod:`ihmkit.hw.dynamixel.emulator`; removed in the next release.
 
-Kept so that ``import ihmkit.hw.dxl_emulator`` and ``from ihmkit.hw.dxl_emulator import ...`` keep
-working; new code imports :mod:`ihmkit.hw.dynamixel.emulator`. This module *is* that
-module (the same object in ``sys.modules``), so every name, private ones included,
-is the same.
+The module moved into its device's package (the Dynamixel servo emulator).
+``import ihmkit.hw.dxl_emulator`` and ``from ihmkit.hw.dxl_emulator import ...`` keep
+working for one release and warn (``DeprecationWarning``) naming the new path. This
+module *is* the new one (the same object in ``sys.modules``), so every name, private
+ones included, is the same. New code imports :mod:`ihmkit.hw.dynamixel.emulator`.
 """
 
 import sys
+import warnings
 
 from ihmkit.hw.dynamixel import emulator as _module
 
+# Warned when this module is first imported (Python caches it); stacklevel 2 names the
+# importing line, as the warnings module skips the import machinery's frames.
+warnings.warn(
+    "ihmkit.hw.dxl_emulator is deprecated and will be removed in the next release; "
+    "import ihmkit.hw.dynamixel.emulator",
+    DeprecationWarning,
+    stacklevel=2,
+)
 sys.modules[__name__] = _module

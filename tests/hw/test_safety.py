@@ -302,7 +302,7 @@ def test_watchdog_refuses_a_bad_time(now):
 
 
 def test_missing_files_are_configuration_errors_naming_the_path(tmp_path):
-    from ihmkit.hw.calibration import load_calibration
+    from ihmkit.hw.dynamixel.calibration import load_calibration
 
     missing = tmp_path / "nope.jsonl"
     for read in (read_run_log, load_calibration):

@@ -290,11 +290,9 @@ def test_failing_scheduled_action_still_finishes_the_step():
     assert hand.pose_source.latest().stamp > 0.45  # the camera kept running to 0.5 s
 
 
-def test_the_old_hw_sim_path_is_an_alias_of_ihmkit_sim():
+def test_the_hw_facade_gives_the_sim_objects():
+    # the deprecated ihmkit.hw.sim module is tested in tests/hw/test_old_paths.py
     import ihmkit.hw as hw
-    import ihmkit.hw.sim as old
     import ihmkit.sim as new
 
-    for name in ("SimClock", "ActuatorState", "Plant", "RigidObjectPlant", "SimulatedHand"):
-        assert getattr(old, name) is getattr(new, name)
     assert hw.SimulatedHand is new.SimulatedHand and hw.SimClock is new.SimClock

@@ -15,8 +15,9 @@ module                      what it holds
 
 ``import ihmkit.hw.board`` imports neither pyserial nor the emulator (which needs a
 POSIX pty); ``serial`` is imported when a port is opened. The old module paths
-``ihmkit.hw.board_protocol`` and ``ihmkit.hw.board_emulator`` are aliases of
-:mod:`.protocol` and :mod:`.emulator`.
+``ihmkit.hw.board_protocol`` and ``ihmkit.hw.board_emulator`` are deprecated aliases
+of :mod:`.protocol` and :mod:`.emulator` (they warn on import; removed in the next
+release).
 """
 
 import importlib

@@ -28,7 +28,8 @@ module                     what it holds
 ``dynamixel_sdk`` and ``serial`` are imported only when a bus or port is built;
 ``import ihmkit.hw.dynamixel`` does not load them. The old module paths
 ``ihmkit.hw.control_table``, ``ihmkit.hw.dxl_emulator`` and ``ihmkit.hw.calibration``
-are aliases of the modules here (the same module objects).
+are deprecated aliases of the modules here (the same module objects; they warn on
+import and are removed in the next release).
 """
 
 from ihmkit.hw.dynamixel._bus import DynamixelBus

@@ -32,7 +32,7 @@ class ManualClock:
 
     def __init__(self, start: float = 0.0) -> None:
         warnings.warn(
-            "ihmkit.hw.dxl_emulator.ManualClock is deprecated; use ihmkit.sim.SimClock",
+            "ihmkit.hw.dynamixel.emulator.ManualClock is deprecated; use ihmkit.sim.SimClock",
             DeprecationWarning,
             stacklevel=2,
         )

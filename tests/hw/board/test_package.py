@@ -1,24 +1,23 @@
-"""The board package: its public names, the old module paths, what importing it costs."""
+"""The board package: its public names, what importing it costs.
+
+The deprecated old module paths are tested in ``tests/hw/test_old_paths.py``.
+"""
 
 import subprocess
 import sys
 
 
-def test_old_import_paths_are_the_new_modules():
-    import ihmkit.hw.board_emulator as old_emulator
-    import ihmkit.hw.board_protocol as old_protocol
+def test_the_facade_and_the_package_give_the_same_objects():
     from ihmkit import hw
     from ihmkit.hw import board
-    from ihmkit.hw.board import emulator, protocol
+    from ihmkit.hw.board import emulator
 
-    assert old_protocol is protocol
-    assert old_emulator is emulator
     assert hw.SerialBoard is board.SerialBoard
     assert hw.BoardEmulator is emulator.BoardEmulator is board.BoardEmulator
     assert hw.BoardOptions is board.BoardOptions
     from ihmkit.hw.board import DEFAULT_BAUDRATE, WRITE_TIMEOUT, open_serial_port  # noqa: F401
-    from ihmkit.hw.board_emulator import DEFAULT_IDENTITY
-    from ihmkit.hw.board_protocol import crc8
+    from ihmkit.hw.board.emulator import DEFAULT_IDENTITY
+    from ihmkit.hw.board.protocol import crc8
 
     assert DEFAULT_IDENTITY is emulator.DEFAULT_IDENTITY and crc8(b"123456789") == 0xF4
     assert set(board.__all__) <= set(dir(board))
@@ -26,8 +25,8 @@ def test_old_import_paths_are_the_new_modules():
 
 def test_importing_the_board_modules_loads_no_serial_or_cv2():
     code = (
-        "import sys, ihmkit, ihmkit.hw.board, ihmkit.hw.board_emulator, "
-        "ihmkit.hw.board_protocol, ihmkit.hw.camera; "
+        "import sys, ihmkit, ihmkit.hw.board, ihmkit.hw.board.emulator, "
+        "ihmkit.hw.board.protocol, ihmkit.hw.camera; "
         "print(sorted({'serial', 'cv2'} & set(sys.modules)))"
     )
     out = subprocess.run(

@@ -305,7 +305,7 @@ def test_import_ihmkit_does_not_load_sdk():
     import sys
 
     code = (
-        "import sys, ihmkit, ihmkit.hw, ihmkit.hw.dynamixel, ihmkit.hw.dxl_emulator; "
+        "import sys, ihmkit, ihmkit.hw, ihmkit.hw.dynamixel, ihmkit.hw.dynamixel.emulator; "
         "assert 'dynamixel_sdk' not in sys.modules and 'serial' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
@@ -403,23 +403,16 @@ def test_mode_change_into_current_based_position_sets_the_current_limit(rig):
     assert emu.register(20, "torque_enable") == 1
 
 
-def test_old_import_paths_still_work():
-    import importlib
-
+def test_the_facade_names_are_the_package_objects():
+    # the deprecated module paths (ihmkit.hw.control_table, ...) are tested in
+    # tests/hw/test_old_paths.py; the facade names stay, silently
     import ihmkit.hw as hw
     from ihmkit.hw import dynamixel
+    from ihmkit.hw.dynamixel.control_table import MotorConfig
+    from ihmkit.hw.dynamixel.emulator import DxlEmulator
 
-    for old, new in [
-        ("ihmkit.hw.control_table", "ihmkit.hw.dynamixel.control_table"),
-        ("ihmkit.hw.dxl_emulator", "ihmkit.hw.dynamixel.emulator"),
-        ("ihmkit.hw.calibration", "ihmkit.hw.dynamixel.calibration"),
-    ]:
-        assert importlib.import_module(old) is importlib.import_module(new)
-    from ihmkit.hw.control_table import MotorConfig as Old
-    from ihmkit.hw.dxl_emulator import DxlEmulator as OldEmulator
-
-    assert Old is hw.MotorConfig is dynamixel.MotorConfig
-    assert OldEmulator is hw.DxlEmulator
+    assert MotorConfig is hw.MotorConfig is dynamixel.MotorConfig
+    assert DxlEmulator is hw.DxlEmulator
     assert hw.DynamixelBus is dynamixel.DynamixelBus
     assert hw.load_calibration is dynamixel.calibration.load_calibration
     for name in ("open_port_handler", "scan", "read_latency_timer_ms", "find_port_by_serial"):

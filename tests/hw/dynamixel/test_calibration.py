@@ -20,7 +20,7 @@ pytest.importorskip("dynamixel_sdk")
 
 
 def test_calibration_round_trip_and_applied_on_connect(tmp_path, clock):
-    from ihmkit.hw.calibration import Calibration, load_calibration, save_calibration
+    from ihmkit.hw.dynamixel.calibration import Calibration, load_calibration, save_calibration
 
     calibrated = (
         MotorConfig("left", 20, "XM430-W350", offset=0.2, position_limits=(-0.5, 0.9)),
@@ -42,7 +42,7 @@ def test_calibration_round_trip_and_applied_on_connect(tmp_path, clock):
 
 
 def test_calibration_refused_for_other_adapter_or_servo(tmp_path):
-    from ihmkit.hw.calibration import Calibration, load_calibration
+    from ihmkit.hw.dynamixel.calibration import Calibration, load_calibration
 
     cal = Calibration.from_motors(X_MOTORS, adapter_serial="FT123")
     with pytest.raises(ConfigurationError, match="adapter"):

@@ -285,7 +285,7 @@ def test_truncate_counts_only_replies_that_carry_data(port_factory, protocol):
 
 
 def test_the_old_manual_clock_still_works_and_says_it_is_deprecated():
-    from ihmkit.hw.dxl_emulator import ManualClock
+    from ihmkit.hw.dynamixel.emulator import ManualClock
 
     with pytest.warns(DeprecationWarning, match="ihmkit.sim.SimClock"):
         clock = ManualClock(1.0)
