@@ -414,6 +414,28 @@ class DynamixelBus:
         return self.tries
 
     @property
+    def safety_retries(self) -> int:
+        """Deprecated alias of :attr:`safety_tries` (it always counted tries)."""
+        import warnings
+
+        warnings.warn(
+            "DynamixelBus.safety_retries is deprecated; use DynamixelBus.safety_tries",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.safety_tries
+
+    @property
+    def reboot_timeout(self) -> float:
+        """How long a reboot of a faulted servo may take, s (``options.reboot_timeout``)."""
+        return self._options.reboot_timeout
+
+    @property
+    def reboot_faulted(self) -> bool:
+        """Whether connect reboots servos that report a hardware error."""
+        return self._options.reboot_faulted
+
+    @property
     def default_mode(self) -> OperatingMode:
         """The mode set on connect."""
         return self._options.default_mode or self._protocol.default_mode

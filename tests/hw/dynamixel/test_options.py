@@ -69,5 +69,31 @@ def test_retries_is_a_deprecated_alias_of_tries():
     assert bus.tries == 4 and bus.safety_tries == 5
     with pytest.warns(DeprecationWarning, match="DynamixelBus.retries is deprecated"):
         assert bus.retries == 4
+    with pytest.warns(DeprecationWarning, match="DynamixelBus.safety_retries is deprecated"):
+        assert bus.safety_retries == 5
     with pytest.raises(ConfigurationError, match="not both"), pytest.warns(DeprecationWarning):
         DynamixelBus(None, X_MOTORS, connect=False, retries=4, tries=4)
+
+
+def test_the_old_bus_keywords_still_configure_it_and_read_back():
+    # the keywords of e624c71's DynamixelBus(...), now fields of BusOptions
+    from ihmkit.hw.interfaces import OperatingMode
+
+    bus = DynamixelBus(
+        None,
+        X_MOTORS,
+        connect=False,
+        watchdog=0.2,
+        default_mode=OperatingMode.POSITION,
+        end_policy=EndPolicy.HOLD,
+        hold_current=0.3,
+        reboot_timeout=3.5,
+        reboot_faulted=True,
+    )
+    assert (bus.options.watchdog, bus.default_mode) == (0.2, OperatingMode.POSITION)
+    assert (bus.end_policy, bus.hold_current) == (EndPolicy.HOLD, 0.3)
+    assert (bus.reboot_timeout, bus.reboot_faulted) == (3.5, True)
+    with pytest.raises(AttributeError):
+        bus.reboot_timeout = 1.0  # read-only as the other options: use replace_options
+    bus.replace_options(reboot_timeout=1.0)
+    assert bus.reboot_timeout == 1.0
