@@ -38,3 +38,29 @@ def test_smc_study_rejects_bad_options(capsys):
     assert "mass_scale" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["experiment", "smc", "--friction", "lugre"])
+
+
+def test_smc_study_repeats_each_tool_over_task_seeds(tmp_path, capsys):
+    from ihmkit.experiments import pivot_tasks, task_seeds
+
+    tasks = pivot_tasks(seed=5, seeds=3)
+    assert [t["tool"] for t in tasks] == ["tool1", "tool2", "tool3"] * 3
+    assert [t["seed"] for t in tasks] == task_seeds(5, 9)
+    assert [t["seed"] for t in pivot_tasks(seed=5)] == task_seeds(5, 3)  # one study
+    out = tmp_path / "smc.json"
+    rc = main(["experiment", "smc", "--seeds", "2", "--jobs", "2", "--json", str(out),
+               "--controller", "pi"])  # fmt: skip
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    doc = json.loads(out.read_text())
+    assert len(doc["runs"]) == 6 and len({r["seed"] for r in doc["runs"]}) == 6
+    for tool in ("tool1", "tool2", "tool3"):
+        finals = [r["final_error_deg"] for r in doc["runs"] if r["tool"] == tool]
+        mean, std = doc["summary"][tool]["final_error_deg"]
+        assert mean == pytest.approx(sum(finals) / 2)
+        assert std == pytest.approx(abs(finals[0] - finals[1]) / 2)
+        reached = [r["reached"] for r in doc["runs"] if r["tool"] == tool]
+        assert doc["summary"][tool]["reached"][0] == pytest.approx(sum(reached) / 2)
+    assert "mean+-std" in text and "reached" in text
+    assert main(["experiment", "smc", "--seeds", "0"]) == 1
+    assert "seeds" in capsys.readouterr().err

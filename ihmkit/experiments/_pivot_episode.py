@@ -146,6 +146,7 @@ def run_pivot_episode(
     overshoot_limit: float = math.radians(30.0),
     log: RunLog | None = None,
     hold_tries: int = 3,
+    hold_on_arrival: bool = True,
 ) -> PivotEpisode:
     """Turn the pinched tool to ``target`` along the paper's reference, and measure it.
 
@@ -188,6 +189,9 @@ def run_pivot_episode(
         Receives the loop's records (one per tick with the command).
     hold_tries : int
         Attempts to re-send the last command when the run ends early.
+    hold_on_arrival : bool
+        Close to ``d_min`` once the estimated angle has reached the target (both
+        controllers; :class:`~ihmkit.smc.SlidingModeParams`).
 
     Returns
     -------
@@ -205,12 +209,14 @@ def run_pivot_episode(
     period = 1.0 / rate_hz
     estimator = AngleVelocityEstimator(frame_period, angle_std, accel_std)
     if controller == "smc":
-        params = SlidingModeParams(d_min, d_max, lam=lam, phi=phi, k_s=k_s, k_v=k_v)
+        params = SlidingModeParams(
+            d_min, d_max, lam=lam, phi=phi, k_s=k_s, k_v=k_v, hold_on_arrival=hold_on_arrival
+        )
         ctl = SlidingModeController(
             target, params, model=model, period=period, reference=reference, estimator=estimator
         )
     elif controller == "pi":
-        params = PIParams(d_min, d_max, k_p=k_p, k_i=k_i, k_v=k_v)
+        params = PIParams(d_min, d_max, k_p=k_p, k_i=k_i, k_v=k_v, hold_on_arrival=hold_on_arrival)
         ctl = PIController(target, params, period=period, reference=reference, estimator=estimator)
     else:
         raise ConfigurationError(f"controller must be 'smc' or 'pi', got {controller!r}")

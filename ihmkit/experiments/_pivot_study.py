@@ -36,8 +36,14 @@ def pivot_tasks(
     seed: int = 0,
     tools: tuple[str, ...] = tuple(TABLE_I),
     keep_trajectory: bool = False,
+    seeds: int = 1,
 ) -> list[dict[str, Any]]:
-    """One task per tool: the paper's experiments with the given options.
+    """One task per tool and repetition: the paper's experiments with the given options.
+
+    ``seeds`` repetitions of every tool, each with its own task seed (the shared sweep
+    runner's :func:`~ihmkit.experiments.task_seeds` of ``seed``; with ``seeds=1`` the
+    tasks are those of one study, tool by tool), so that one sweep gives the per-tool
+    spread over the camera noise.
 
     The window is ``[d_min, d_min + window_mm]`` with ``d_min`` 6 mm inside the
     separation at which Table II's model loses contact (``f0 / k``), so the paper's
@@ -57,10 +63,13 @@ def pivot_tasks(
     unknown = [t for t in tools if t not in TABLE_I]
     if unknown:
         raise ConfigurationError(f"unknown tools {unknown}; the paper's are {sorted(TABLE_I)}")
-    seeds = task_seeds(seed, len(tools))
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ConfigurationError(f"seeds must be an int >= 1, got {seeds!r}")
+    seed_list = task_seeds(seed, seeds * len(tools))
     return [
         {
             "tool": tool,
+            "repeat": i // len(tools),
             "friction": friction,
             "mass_scale": scale,
             "window_mm": window,
@@ -68,7 +77,7 @@ def pivot_tasks(
             "seed": s,
             "keep_trajectory": keep_trajectory,
         }
-        for tool, s in zip(tools, seeds, strict=True)
+        for i, (tool, s) in enumerate(zip(tools * seeds, seed_list, strict=True))
     ]
 
 
@@ -94,6 +103,7 @@ def run_pivot_task(task: dict[str, Any]) -> dict[str, Any]:
         "mass_scale": task["mass_scale"],
         "window_mm": task["window_mm"],
         "seed": task["seed"],
+        "repeat": task.get("repeat", 0),
         "inertia_kg_m2": params.inertia,
         "mass_kg": params.mass,
         **episode.errors_deg(),

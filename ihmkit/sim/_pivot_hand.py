@@ -24,6 +24,7 @@ def pivot_hand(
     gripper_max_rate: float = 0.02,
     angle_noise: float = math.radians(0.15),
     latency: float = 1.0 / 30.0,
+    stamp: str = "arrival",
     frame_rate: float = 30.0,
     seed: int | None = None,
     clock: SimClock | None = None,
@@ -44,6 +45,9 @@ def pivot_hand(
         Standard deviation of the camera's angle, rad (seeded by ``seed``).
     latency : float
         Exposure-to-result delay of the tracker, s.
+    stamp : {"arrival", "exposure"}
+        Whether a frame carries its arrival or its exposure time
+        (:class:`~ihmkit.sim.LatentPoseSource`).
     frame_rate : float
         Camera frames per second (30 in the paper).
     """
@@ -55,7 +59,9 @@ def pivot_hand(
     if not isinstance(plant, Plant):
         raise ConfigurationError(f"plant must implement Plant, got {plant!r}")
     gripper = FakeGripper(separation, limits=gripper_limits, max_rate=gripper_max_rate)
-    camera = LatentPoseSource(clock, latency=latency, noise=(0.0, 0.0, noise), seed=seed)
+    camera = LatentPoseSource(
+        clock, latency=latency, stamp=stamp, noise=(0.0, 0.0, noise), seed=seed
+    )
     return SimulatedHand(
         None,
         clock=clock,

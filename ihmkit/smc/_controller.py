@@ -101,7 +101,7 @@ def _gravity_direction(theta0: float, target: float) -> float:
 class _Feedback:
     """The measured side shared by both controllers (composition, not a base class)."""
 
-    __slots__ = ("target", "design", "estimator", "reference", "direction", "index")
+    __slots__ = ("target", "design", "estimator", "reference", "direction", "index", "arrived")
 
     def __init__(self, target: float, design: ReferenceDesign, estimator) -> None:
         self.target = check_scalar("target", target)
@@ -112,6 +112,7 @@ class _Feedback:
         self.reference: ReferenceTrajectory | None = None
         self.direction = 0.0
         self.index = 0
+        self.arrived = False
 
     def read(self, state: HandState, pose_stamp: float | None) -> tuple[float, float, float]:
         """``(separation, theta_hat, omega_hat)``; builds the reference at the first call."""
@@ -136,6 +137,8 @@ class _Feedback:
                 start=state.time,
             )
         theta, omega = self.estimator.update(state.time, pose.theta, pose_stamp)
+        if self.direction * (theta - self.target) >= 0.0:
+            self.arrived = True  # reached or passed: gravity cannot bring it back
         return float(state.positions[self.index]), theta, omega
 
 
@@ -210,6 +213,8 @@ class SlidingModeController:
         u_d, s, saturated = sliding_mode_separation(
             self.model, p, fb.direction, theta, omega, theta_d, omega_d, alpha_d
         )
+        if p.hold_on_arrival and fb.arrived:
+            u_d, saturated = p.d_min, False  # hold: d_min is where friction stops the tool
         goal, u_v = _velocity_loop(p.k_v, p.d_min, p.d_max, p.max_rate, self.period, d, u_d)
         return PivotCommand(goal, u_d, u_v, s, theta, omega, theta_d, omega_d, saturated)
 
@@ -234,6 +239,8 @@ class PIParams:
         Gain of Eq. (12), 1/s.
     max_rate : float or None
         Largest commanded separation rate, m/s.
+    hold_on_arrival : bool
+        As :class:`~ihmkit.smc.SlidingModeParams`: ``d_min`` once the tool has arrived.
     """
 
     d_min: float
@@ -242,6 +249,7 @@ class PIParams:
     k_i: float = 0.02
     k_v: float = 4.0
     max_rate: float | None = None
+    hold_on_arrival: bool = True
 
     def __post_init__(self) -> None:
         for name in ("k_p", "k_i", "k_v"):
@@ -297,5 +305,7 @@ class PIController:
         if not saturated:
             self._integral += lag * dt
         u_d = min(p.d_max, max(p.d_min, u))
+        if p.hold_on_arrival and fb.arrived:
+            u_d, saturated = p.d_min, False
         goal, u_v = _velocity_loop(p.k_v, p.d_min, p.d_max, p.max_rate, self.period, d, u_d)
         return PivotCommand(goal, u_d, u_v, lag, theta, omega, theta_d, omega_d, saturated)

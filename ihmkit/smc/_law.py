@@ -39,6 +39,9 @@ class SlidingModeParams:
         The window of finger separations, m (``d_max - d_min = 5.5 mm`` in the paper).
     max_rate : float or None
         Largest commanded separation rate, m/s (None: no limit beyond the window).
+    hold_on_arrival : bool
+        Once the estimated angle has reached the target (``theta_d(t_f)``), command
+        ``d_min`` from then on (see :class:`~ihmkit.smc.SlidingModeController`).
     """
 
     d_min: float
@@ -48,6 +51,7 @@ class SlidingModeParams:
     k_s: float = 600.0
     k_v: float = 4.0
     max_rate: float | None = None
+    hold_on_arrival: bool = True
 
     def __post_init__(self) -> None:
         for name in ("lam", "phi", "k_s", "k_v"):

@@ -71,6 +71,21 @@ def test_latent_camera_delivers_frames_late_stamped_on_arrival():
     assert cam.latest().pose.theta == 2.0
 
 
+def test_latent_camera_can_keep_the_exposure_stamp():
+    clock = SimClock()
+    cam = LatentPoseSource(clock, latency=0.05, stamp="exposure")
+    clock.advance(0.01)
+    cam.push(Pose2D(0, 0, 1.0))
+    clock.advance(0.03)
+    with pytest.raises(Exception, match="no pose"):
+        cam.latest()  # still in flight at t = 0.04
+    clock.advance(0.03)  # t = 0.07: arrived, stamped at its exposure
+    got = cam.latest()
+    assert got.pose.theta == 1.0 and got.stamp == pytest.approx(0.01)
+    with pytest.raises(ConfigurationError, match="stamp"):
+        LatentPoseSource(clock, stamp="midway")
+
+
 def test_pivot_hand_measures_the_tool_through_its_devices():
     hand = pivot_hand(seed=3, latency=0.0, angle_noise=0.0)
     assert hand.bus is None

@@ -131,3 +131,31 @@ def test_pi_opens_while_the_tool_lags_and_freezes_its_integral_when_clipped():
     u = np.array([c.u_d for c in cmds])
     assert np.all(np.diff(u) >= -1e-15) and u[-1] == 0.0455
     assert cmds[-1].saturated
+
+
+@pytest.mark.parametrize("kind", ["smc", "pi"])
+def test_controllers_hold_d_min_once_the_tool_has_arrived(kind):
+    """d_min is where friction stops the tool at theta_d(t_f) (Sec. III-A): once the
+    estimate reaches the target the command is d_min, and stays so (gravity cannot bring
+    an overshoot back); with hold_on_arrival=False the law keeps acting."""
+
+    def make(hold):
+        if kind == "smc":
+            return SlidingModeController(
+                0.0, SlidingModeParams(d_min=0.040, d_max=0.0455, hold_on_arrival=hold)
+            )
+        return PIController(0.0, PIParams(d_min=0.040, d_max=0.0455, hold_on_arrival=hold))
+
+    held, free = make(True), make(False)
+    # at rest at the start, arrives (just past) at once, then reads 0.6 deg above the
+    # target long after the reference has ended (noise, or a tool nudged back)
+    ticks = [(0.01 * k, 0.3) for k in range(5)] + [(0.05 + 0.01 * k, -0.002) for k in range(5)]
+    ticks += [(8.0 + 0.01 * k, 0.01) for k in range(300)]
+    for k, (t, theta) in enumerate(ticks):
+        a = held.tick(state(t, theta, d=0.0452))
+        b = free.tick(state(t, theta, d=0.0452))
+        if k < 5:
+            assert not held.feedback.arrived and a.u_d == b.u_d
+    assert held.feedback.arrived
+    assert a.u_d == 0.040 and a.separation < 0.0452 and not a.saturated
+    assert b.u_d > 0.040  # the law alone commands more than the window's bottom
