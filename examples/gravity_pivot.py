@@ -30,7 +30,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ihmkit.experiments import run_pivot_episode
+from ihmkit.experiments import DEFAULT_WINDOW, run_pivot_episode
 from ihmkit.hw.interfaces import GripperBoard, PoseSource
 from ihmkit.hw.safety import RunLog, read_run_log
 from ihmkit.sim import PivotPlant, pivot_hand
@@ -95,8 +95,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--target", type=float, default=0.0, help="target angle, deg (0)")
     parser.add_argument("--controller", choices=("smc", "pi"), default="smc")
-    parser.add_argument("--d-min", type=float, default=CONTACT - 0.006, help="window, m")
-    parser.add_argument("--d-max", type=float, default=CONTACT - 0.0005, help="window, m")
+    parser.add_argument("--d-min", type=float, default=DEFAULT_WINDOW[0], help="window, m")
+    parser.add_argument("--d-max", type=float, default=DEFAULT_WINDOW[1], help="window, m")
     parser.add_argument("--duration", type=float, help="run length, s (default: reference + 3 s)")
     parser.add_argument("--max-pose-age", type=float, default=0.25, help="s (default 0.25)")
     parser.add_argument("--log", default="gravity_pivot.jsonl", help="run log (JSON lines)")

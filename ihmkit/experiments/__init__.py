@@ -10,13 +10,14 @@ real hand, unchanged. Sweeps run on any :class:`concurrent.futures.Executor`.
 ``summarize``          mean and std of metrics per group (the papers' tables)
 ``local_executor``     a process pool for ``--jobs N``
 ``run_pivot_episode``  one gravity-pivoting episode (sliding mode or PI) on any hand
+``DEFAULT_WINDOW``     its default ``(d_min, d_max)``, m
 ``pivot_tasks`` ...    the paper's three tools as sweep tasks, their runner, their plots
 ``run_t42_episode``    one T42 visual-servoing episode (regulation or tracking)
 ``t42_tasks``          the T42 paper's experiments as sweep tasks (``run_t42_task``)
 =====================  ================================================================
 """
 
-from ihmkit.experiments._pivot_episode import PivotEpisode, run_pivot_episode
+from ihmkit.experiments._pivot_episode import DEFAULT_WINDOW, PivotEpisode, run_pivot_episode
 from ihmkit.experiments._pivot_study import (
     PAPER_FINAL_ERROR_DEG,
     pivot_tasks,
@@ -50,6 +51,7 @@ from ihmkit.experiments._t42_study import (
 )
 
 __all__ = [
+    "DEFAULT_WINDOW",
     "SweepResult",
     "run_sweep",
     "task_seeds",

@@ -39,9 +39,11 @@ from ihmkit.state import HandState
 
 __all__ = ["PivotEpisode", "run_pivot_episode", "DEFAULT_WINDOW"]
 
-DEFAULT_WINDOW = (175.0 / 3871.0 - 0.006, 175.0 / 3871.0 - 0.0005)
-"""``(d_min, d_max)``, m: the paper's 5.5 mm window, ending 0.5 mm inside the separation
-where the Table II model's normal force vanishes (``f0 / k`` = 45.2 mm)."""
+DEFAULT_WINDOW = (175.0 / 3871.0 - 0.0061, 175.0 / 3871.0 - 0.0006)
+"""``(d_min, d_max)``, m: the paper's 5.5 mm window, ending 0.6 mm inside the separation
+where the Table II model's normal force vanishes (``f0 / k`` = 45.2 mm, the simulated
+fingertips' first contact): just inside where the heaviest tool slips out of the
+simulated pinch (0.55 mm), as the paper's ``d_max`` was (Sec. V, experiment 3)."""
 
 _FINAL_WINDOW = 0.5  # s of measurements averaged for the final error
 

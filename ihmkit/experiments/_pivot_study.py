@@ -24,7 +24,7 @@ PAPER_FINAL_ERROR_DEG = {"tool1": 0.5, "tool2": 1.0, "tool3": 0.5}
 
 REACH_TOLERANCE_DEG = 1.0  # "reached": within the paper's worst final error, not dropped
 START_DEG = 45.0  # the tool's start, deg above the horizontal (the paper gives none)
-D_MIN_BELOW_CONTACT = 0.006  # m: d_min sits 6 mm inside Table II's zero-force separation
+D_MIN_BELOW_CONTACT = 0.0061  # m: d_min sits 6.1 mm inside Table II's zero-force separation
 
 
 def pivot_tasks(
@@ -45,9 +45,10 @@ def pivot_tasks(
     tasks are those of one study, tool by tool), so that one sweep gives the per-tool
     spread over the camera noise.
 
-    The window is ``[d_min, d_min + window_mm]`` with ``d_min`` 6 mm inside the
+    The window is ``[d_min, d_min + window_mm]`` with ``d_min`` 6.1 mm inside the
     separation at which Table II's model loses contact (``f0 / k``), so the paper's
-    5.5 mm window ends 0.5 mm inside it and a narrower one further in.
+    5.5 mm window ends 0.6 mm inside it (just inside where tool 3 slips out) and a
+    narrower one further in (the paper's experiment 3: ``d_max`` lowered 0.5 mm).
     """
     if friction not in ("stribeck", "coulomb"):
         raise ConfigurationError(f"friction must be 'stribeck' or 'coulomb', got {friction!r}")

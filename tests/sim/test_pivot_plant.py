@@ -33,7 +33,7 @@ def test_is_a_plant_and_needs_a_gripper():
     plant = PivotPlant(paper_tool("tool1"), 0.5)
     assert isinstance(plant, Plant)
     assert plant.object_pose.theta == 0.5
-    assert plant.object_pose.x == pytest.approx(0.10 * math.cos(0.5))
+    assert plant.object_pose.x == pytest.approx(0.12 * math.cos(0.5))
     with pytest.raises(ConfigurationError, match="gripper"):
         plant.step(0.01, ActuatorState(0.0, EMPTY, EMPTY, EMPTY, EMPTY))
 
@@ -42,8 +42,8 @@ def test_paper_tools_follow_table_i_and_the_added_masses():
     t1, t2, t3 = (paper_tool(n) for n in ("tool1", "tool2", "tool3"))
     assert (t1.inertia, t1.mass) == pytest.approx((10.64e-4, 52.83e-3))
     # the added masses at 0.15 m move the centre of mass out
-    assert t2.mass * t2.com_distance == pytest.approx(t1.mass * 0.10 + 15.67e-3 * 0.15)
-    assert t3.mass * t3.com_distance == pytest.approx(t1.mass * 0.10 + 2 * 15.67e-3 * 0.15)
+    assert t2.mass * t2.com_distance == pytest.approx(t1.mass * 0.12 + 15.67e-3 * 0.15)
+    assert t3.mass * t3.com_distance == pytest.approx(t1.mass * 0.12 + 2 * 15.67e-3 * 0.15)
     heavy = paper_tool("tool3", mass_scale=1.6)
     assert (heavy.mass, heavy.inertia) == pytest.approx((1.6 * t3.mass, 1.6 * t3.inertia))
     with pytest.raises(ConfigurationError, match="unknown tool"):
@@ -54,12 +54,27 @@ def test_normal_force_is_hertzian_and_never_negative():
     p = paper_tool("tool1")
     dc = p.contact_separation
     assert p.normal_force(dc + 0.001) == 0.0
-    assert p.normal_force(dc - 0.001) == pytest.approx(4.74e4 * 1e-3**1.5)
+    assert p.normal_force(dc - 0.001) == pytest.approx(3.2e4 * 1e-3**1.5)
     assert p.normal_force(dc - 0.004) / p.normal_force(dc - 0.001) == pytest.approx(8.0)
     for f in (0.1, 1.0, 20.0):
         assert p.normal_force(p.separation_for_force(f)) == pytest.approx(f)
     lin = PivotPlantParams(1e-3, 0.05, 0.1, deformation="linear")
     assert lin.normal_force(0.0) == 175.0 and lin.normal_force(0.05) == 0.0
+
+
+def test_tool3_breaks_free_half_a_millimetre_inside_its_slip_out_point():
+    """The paper's experiment 3: tool 3 nearly slipped out at d_max, and with d_max
+    lowered 0.5 mm it still turned. Opening from a firm grasp at 45 deg, it breaks free
+    more than 0.5 mm (of separation) before it would slip out."""
+    tool3 = paper_tool("tool3")
+    tau = tool3.mass * G * tool3.com_distance * math.cos(math.radians(45.0))
+    breakaway = tool3.separation_for_force(tau / tool3.mu_static)
+    d_max = tool3.contact_separation - 0.0006  # the experiments' window top
+    assert breakaway > d_max - 0.0005  # it turns with d_max lowered by 0.5 mm
+    assert tool3.slip_out_separation() > d_max  # held there ...
+    assert tool3.slip_out_separation() - d_max < 0.0001  # ... only just
+    heavy = paper_tool("tool3", mass_scale=1.6)
+    assert heavy.slip_out_separation() < d_max  # 60 % heavier: it would slip out there
 
 
 def test_sliding_follows_eq5_with_the_papers_friction():

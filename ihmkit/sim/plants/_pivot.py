@@ -11,11 +11,21 @@ not model (Sec. V), each a documented, defaulted parameter of :class:`PivotPlant
   paper's Eq. (1) (Coulomb + viscous; at rest it holds up to ``mu_kinetic f_n``);
 * the **deformation of semispherical rubber fingertips** (the paper's Fig. 3): Hertz
   contact, ``f_n = K max(0, d_c - d)^(3/2)``, soft near first contact and stiffer as
-  they press, so that the force is never negative and the tool's motion changes from
-  stuck to fast over about a millimetre of finger travel, as the paper observes; the
-  model's linear Eq. (3) is close to its secant over the 5.5 mm window (19 N against
-  Table II's 21 N at the clamping end). ``deformation="linear"`` gives
-  ``f_n = max(0, f0 - k d)``;
+  they press, so that the force is never negative. ``deformation="linear"`` gives
+  ``f_n = max(0, f0 - k d)``. ``K`` is set from what the paper's experiment 3 shows
+  (Sec. V): the heaviest tool nearly slipped out at the 5.5 mm window's ``d_max``, and
+  with ``d_max`` lowered by 0.5 mm it still broke free and turned. With stiction
+  ``mu_static``, the separation at which tool 3 breaks free at 45 deg and the one at which
+  it slips out are in the fixed ratio ``(2 grip_friction l cos 45 / mu_static)^(2/3)``
+  = 2.1 of fingertip squeeze, whatever ``K``; for the two to lie more than 0.5 mm apart
+  the slip-out squeeze must exceed 0.45 mm, so ``K <= 4.3e4 N/m^1.5``; ``K = 3.2e4``
+  puts it at 0.55 mm (the experiments' ``d_max`` sits at 0.6 mm) and the breakaway at
+  1.17 mm. For two hemispheres of radius ``R`` pressed together on a rigid tool,
+  ``K = 0.47 E* sqrt(R)``: ``R = 10`` mm gives ``E* = 0.68`` MPa, a soft rubber or
+  silicone. Over the 5.5 mm window the force then spans 0.5 to 15 N against Table II's
+  linear 2.3 to 23.6 N: the model's ``k`` is stiffer than the fingertips' secant (an
+  overestimate, as the paper says its model is) and its ``f0 / k`` coincides with
+  first contact ``d_c``;
 * a **tool that drops**: when the fingertips' tangential grip ``2 grip_friction f_n``
   cannot carry the tool's weight it slides out of the pinch; after ``slip_out`` m of
   that slide the plant raises :class:`~ihmkit.errors.GraspLostError` from its step,
@@ -59,7 +69,7 @@ __all__ = ["PivotPlantParams", "PivotPlant", "paper_tool"]
 GRAVITY = 9.81
 ADDED_MASS = 15.67e-3  # kg, each mass the paper adds to tool 1, at 0.15 m from the axis
 ADDED_AT = 0.15
-TOOL1_COM = 0.10  # m: tool 1's centre-of-mass distance (the paper gives none; assumed)
+TOOL1_COM = 0.12  # m: Table II's l (the paper overestimates only I and m, Sec. V)
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,7 +119,7 @@ class PivotPlantParams:
     sigma: float = 0.02
     deformation: str = "hertz"
     contact_separation: float = 175.0 / 3871.0
-    hertz_stiffness: float = 4.74e4
+    hertz_stiffness: float = 3.2e4
     f0: float = 175.0
     stiffness: float = 3871.0
     grip_friction: float = 1.0
@@ -165,7 +175,9 @@ class PivotPlantParams:
 def paper_tool(name: str, *, mass_scale: float = 1.0, **overrides) -> PivotPlantParams:
     """The plant of one of the paper's tools (Table I), optionally heavier.
 
-    Tool 1's centre of mass is assumed at 0.10 m (the paper gives none); tools 2 and 3
+    Tool 1's centre of mass is at Table II's ``l`` = 0.12 m: the paper says it
+    overestimated the inertia and the mass, not ``l``; with Table I's ``I / m`` =
+    0.0201 m^2 that is a uniform 26 cm rod held 1 cm from its end. Tools 2 and 3
     add one and two 15.67 g masses at 0.15 m (Sec. V), which moves it. ``mass_scale``
     scales mass and inertia together (a denser tool of the same shape). ``overrides``
     replace other parameters.
