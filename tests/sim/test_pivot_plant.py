@@ -70,7 +70,7 @@ def test_tool3_breaks_free_half_a_millimetre_inside_its_slip_out_point():
     tau = tool3.mass * G * tool3.com_distance * math.cos(math.radians(45.0))
     breakaway = tool3.separation_for_force(tau / tool3.mu_static)
     d_max = tool3.contact_separation - 0.0006  # the experiments' window top
-    assert breakaway > d_max - 0.0005  # it turns with d_max lowered by 0.5 mm
+    assert d_max - 0.0005 > breakaway  # it turns with d_max lowered by 0.5 mm
     assert tool3.slip_out_separation() > d_max  # held there ...
     assert tool3.slip_out_separation() - d_max < 0.0001  # ... only just
     heavy = paper_tool("tool3", mass_scale=1.6)
