@@ -142,7 +142,7 @@ def run_pivot_episode(
     duration: float | None = None,
     reference: ReferenceDesign | None = None,
     angle_std: float = 0.003,
-    accel_std: float = 10.0,
+    accel_std: float = 3.0,
     frame_period: float = 1.0 / 30.0,
     max_pose_age: float = 0.25,
     overshoot_limit: float = math.radians(30.0),
@@ -179,7 +179,11 @@ def run_pivot_episode(
     reference : ReferenceDesign, optional
         The reference's trapezoid and filter.
     angle_std, accel_std, frame_period : float
-        The estimator's noise model and the camera period it assumes.
+        The estimator's noise model and the camera period it assumes. A larger
+        ``accel_std`` follows a stick-slip jump sooner but makes the velocity noisier: at
+        10 rad/s^2 the 0.15 deg camera noise gives about 0.1 rad/s of velocity noise at
+        rest, which the boundary layer (``k_s / (b_hat phi)`` = 46 mm per rad/s) turns
+        into commands across the whole window, and a tool that stopped short stays there.
     max_pose_age : float
         Oldest pose the loop accepts, s; older (the camera stopped) ends the run with
         ``reason="measurements_stopped"`` after re-sending the last command.

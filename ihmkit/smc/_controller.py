@@ -65,9 +65,15 @@ class PivotCommand:
 @dataclass(frozen=True, slots=True)
 class ReferenceDesign:
     """How the reference is built from the measured start angle (see
-    :func:`~ihmkit.smc.reference_trajectory`)."""
+    :func:`~ihmkit.smc.reference_trajectory`).
 
-    max_velocity: float = 0.25
+    The paper gives no numbers. The default cruise, 0.15 rad/s, is within what gravity
+    alone can drive the lightest tool to against Table II's viscous friction
+    (``m g l cos 45 / sigma`` = 0.22 rad/s for tool 1), and makes a 45 deg turn last
+    about 5.5 s, as the paper's Fig. 4 (the tool still tracking at t = 5 s) suggests.
+    """
+
+    max_velocity: float = 0.15
     acceleration: float = 0.5
     natural_frequency: float = 3.0
     dt: float = 0.005

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ihmkit.errors import ConfigurationError
-from ihmkit.experiments import run_pivot_episode
+from ihmkit.experiments import DEFAULT_WINDOW, run_pivot_episode
 from ihmkit.sim import PivotPlant, PivotPlantParams, pivot_hand
 from ihmkit.sim.plants import paper_tool
 from ihmkit.smc import TABLE_II as M
@@ -66,11 +66,13 @@ def test_boundary_layer_is_reached_kept_and_bounds_the_error():
     assert ep.final_error < phi / lam
 
 
-def test_table_ii_model_brings_tool1_to_target_on_the_stribeck_plant():
-    finals = []
+@pytest.mark.parametrize("tool", ["tool1", "tool2", "tool3"])
+def test_table_ii_model_brings_each_tool_within_a_degree_on_the_stribeck_plant(tool):
+    """The must-show: Stribeck plant, Table II model, the paper's window: every tool ends
+    within 1 deg (the paper's worst final error) and none is dropped."""
     for seed in (1, 2, 3):
-        plant = PivotPlant(paper_tool("tool1"), math.radians(45.0))
-        hand = pivot_hand(plant, seed=seed, separation=CONTACT - 0.006)
+        plant = PivotPlant(paper_tool(tool), math.radians(45.0))
+        hand = pivot_hand(plant, seed=seed, separation=DEFAULT_WINDOW[0])
         ep = run_pivot_episode(hand, 0.0)
         assert ep.reason == "completed" and not ep.dropped
         assert 0.0 < ep.saturated_fraction < 1.0
@@ -78,8 +80,7 @@ def test_table_ii_model_brings_tool1_to_target_on_the_stribeck_plant():
         traj = ep.trajectory
         assert all(ep.d_min <= c <= ep.d_max for c in traj["command"])
         assert traj["theta_d"][-1] == pytest.approx(0.0, abs=1e-3)
-        finals.append(ep.final_error)
-    assert np.mean(finals) < math.radians(1.0)  # the paper: about 0.5 deg
+        assert ep.final_error < math.radians(1.0)
 
 
 def test_a_heavier_tool_is_reported_honestly():
@@ -169,13 +170,16 @@ def test_bad_input_is_rejected():
         run_pivot_episode(object(), 0.0)
 
 
-def test_boundary_layer_with_table_ii_gains_is_left_only_while_the_gripper_opens():
-    """k_s = 600, k_v = 4 (Table II): the slow gripper loop lets s out of the layer at the
-    start; once back (within about a second) it stays and the error bound holds."""
+@pytest.mark.parametrize("accel_std", [10.0, 3.0], ids=["fast-estimator", "default"])
+def test_boundary_layer_with_table_ii_gains_is_left_only_briefly(accel_std):
+    """k_s = 600, k_v = 4 (Table II) on the exact plant: with a fast velocity estimate
+    (accel_std 10 rad/s^2) s stays in the layer from the first second on and the error
+    bound holds; with the default (3 rad/s^2, chosen for the noisy stick-slip plant) the
+    estimate's lag lets s out for a few ticks as the reference decelerates."""
     lam, phi = 3.0, 0.2
     hand, plant, truth = exact_hand()
     ep = run_pivot_episode(hand, 0.0, d_min=CONTACT - 0.0057, d_max=CONTACT - 0.0002,
-                           lam=lam, phi=phi)  # fmt: skip
+                           lam=lam, phi=phi, accel_std=accel_std)  # fmt: skip
     assert ep.reason == "completed"
     times = np.array([x[0] for x in truth])
     t = np.array(ep.trajectory["t"]) + ep.start
@@ -183,7 +187,11 @@ def test_boundary_layer_with_table_ii_gains_is_left_only_while_the_gripper_opens
     e = np.array([truth[i][1] for i in idx]) - np.array(ep.trajectory["theta_d"])
     s = np.array([truth[i][2] for i in idx]) - np.array(ep.trajectory["omega_d"]) + lam * e
     outside = np.flatnonzero(np.abs(s) > phi)
-    back = outside[-1] + 1
+    if accel_std == 3.0:
+        assert 0 < len(outside) <= 20  # at most 0.2 s of the 11.9 s run
+        assert ep.final_error < phi / lam
+        return
+    back = outside[-1] + 1 if len(outside) else 0
     assert t[back] - ep.start < 1.5
     dt = t[back:] - t[back]
     bound = abs(e[back]) * np.exp(-lam * dt) + phi / lam * (1.0 - np.exp(-lam * dt))

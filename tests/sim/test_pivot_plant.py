@@ -111,8 +111,10 @@ def test_stiction_holds_until_gravity_beats_mu_static():
     assert moved > 0
     lag = p.finger_lag * 0.5e-3  # the fingertips trail a ramp by rate * time constant
     assert profile(times[moved]) - lag == pytest.approx(d_break, abs=2e-5)
-    # Stribeck: once it slides the friction falls, so it keeps going (it slips)
-    assert angles[-1] < theta0 - math.radians(5.0)
+    # Stribeck: once it slides the friction falls, so it keeps going (it slips),
+    # at the pace Table II's viscous term allows
+    assert angles[-1] < theta0 - math.radians(1.5)
+    assert np.all(np.diff(angles[moved:]) <= 0.0)
 
 
 def test_closing_stops_the_tool_and_it_sticks():
@@ -171,12 +173,12 @@ def test_halving_the_step_does_not_change_the_motion():
         plant = PivotPlant(p, math.radians(45.0), separation0=d_b)
 
         def profile(t):  # open, close, open, close: two stick-slip episodes
-            return d_a if (t % 1.0) < 0.25 else d_b
+            return d_a if (t % 1.0) < 0.5 else d_b
 
         return drive(plant, profile, 2.0)[1]
 
     coarse, fine = run(2e-4), run(1e-4)
-    assert coarse[0] - coarse[-1] > math.radians(10.0)  # it really moved
+    assert coarse[0] - coarse[-1] > math.radians(5.0)  # it really moved
     assert np.max(np.abs(coarse - fine)) < math.radians(0.2)
     assert abs(coarse[-1] - fine[-1]) < math.radians(0.1)
 

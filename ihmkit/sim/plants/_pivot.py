@@ -87,7 +87,10 @@ class PivotPlantParams:
     stribeck_velocity : float
         Sliding speed at which the Stribeck curve has fallen by 1/e, rad/s.
     sigma : float
-        Viscous coefficient, N m s/rad.
+        Viscous coefficient, N m s/rad: Table II's 0.2 by default (the paper calls only
+        its ``I`` and ``m`` overestimated); rubber's friction grows with the sliding
+        speed at low speeds (Grosch 1963, viscoelastic loss), which a viscous term
+        stands for.
     deformation : {"hertz", "linear"}
         The fingertips' force law (see the module docstring).
     contact_separation : float
@@ -116,7 +119,7 @@ class PivotPlantParams:
     mu_kinetic: float = 0.05
     mu_static: float = 0.06
     stribeck_velocity: float = 0.05
-    sigma: float = 0.02
+    sigma: float = 0.2
     deformation: str = "hertz"
     contact_separation: float = 175.0 / 3871.0
     hertz_stiffness: float = 3.2e4
