@@ -48,8 +48,9 @@ instead chatter about zero velocity with an amplitude set by the step. 0.2 ms re
 the fastest dynamics here: the Stribeck drop crossed at a few hundred rad/s^2 and the
 finger lag. Halving it changes an open-loop stick-slip motion by less than 0.2 deg, and a
 closed-loop episode's RMS and maximum tracking errors by less than 0.25 and 0.5 deg (see
-the tests); the final error, set by where the last stick-slip jump ends, moves by up to a
-degree, as much as it moves with the camera noise's seed: it is a chaotic quantity, not a
+the tests; measured: at most 0.11 and 0.33 deg over the three tools and two seeds); the
+final error, set by where the last stick-slip jump ends, moved by up to 0.32 deg, about
+its spread over the camera noise's seeds (0.1-0.2 deg std): a sensitive quantity, not a
 numerical artefact.
 """
 
