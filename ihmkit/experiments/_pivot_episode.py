@@ -39,9 +39,11 @@ from ihmkit.state import HandState
 
 __all__ = ["PivotEpisode", "run_pivot_episode", "DEFAULT_WINDOW"]
 
-DEFAULT_WINDOW = (175.0 / 3871.0 - 0.006, 175.0 / 3871.0 - 0.0005)
-"""``(d_min, d_max)``, m: the paper's 5.5 mm window, ending 0.5 mm inside the separation
-where the Table II model's normal force vanishes (``f0 / k`` = 45.2 mm)."""
+DEFAULT_WINDOW = (175.0 / 3871.0 - 0.0061, 175.0 / 3871.0 - 0.0006)
+"""``(d_min, d_max)``, m: the paper's 5.5 mm window, ending 0.6 mm inside the separation
+where the Table II model's normal force vanishes (``f0 / k`` = 45.2 mm, the simulated
+fingertips' first contact): just inside where the heaviest tool slips out of the
+simulated pinch (0.55 mm), as the paper's ``d_max`` was (Sec. V, experiment 3)."""
 
 _FINAL_WINDOW = 0.5  # s of measurements averaged for the final error
 
@@ -140,12 +142,13 @@ def run_pivot_episode(
     duration: float | None = None,
     reference: ReferenceDesign | None = None,
     angle_std: float = 0.003,
-    accel_std: float = 10.0,
+    accel_std: float = 3.0,
     frame_period: float = 1.0 / 30.0,
     max_pose_age: float = 0.25,
     overshoot_limit: float = math.radians(30.0),
     log: RunLog | None = None,
     hold_tries: int = 3,
+    hold_on_arrival: bool = True,
 ) -> PivotEpisode:
     """Turn the pinched tool to ``target`` along the paper's reference, and measure it.
 
@@ -176,7 +179,11 @@ def run_pivot_episode(
     reference : ReferenceDesign, optional
         The reference's trapezoid and filter.
     angle_std, accel_std, frame_period : float
-        The estimator's noise model and the camera period it assumes.
+        The estimator's noise model and the camera period it assumes. A larger
+        ``accel_std`` follows a stick-slip jump sooner but makes the velocity noisier: at
+        10 rad/s^2 the 0.15 deg camera noise gives about 0.1 rad/s of velocity noise at
+        rest, which the boundary layer (``k_s / (b_hat phi)`` = 46 mm per rad/s) turns
+        into commands across the whole window, and a tool that stopped short stays there.
     max_pose_age : float
         Oldest pose the loop accepts, s; older (the camera stopped) ends the run with
         ``reason="measurements_stopped"`` after re-sending the last command.
@@ -188,6 +195,9 @@ def run_pivot_episode(
         Receives the loop's records (one per tick with the command).
     hold_tries : int
         Attempts to re-send the last command when the run ends early.
+    hold_on_arrival : bool
+        Close to ``d_min`` once the estimated angle has reached the target (both
+        controllers; :class:`~ihmkit.smc.SlidingModeParams`).
 
     Returns
     -------
@@ -205,12 +215,14 @@ def run_pivot_episode(
     period = 1.0 / rate_hz
     estimator = AngleVelocityEstimator(frame_period, angle_std, accel_std)
     if controller == "smc":
-        params = SlidingModeParams(d_min, d_max, lam=lam, phi=phi, k_s=k_s, k_v=k_v)
+        params = SlidingModeParams(
+            d_min, d_max, lam=lam, phi=phi, k_s=k_s, k_v=k_v, hold_on_arrival=hold_on_arrival
+        )
         ctl = SlidingModeController(
             target, params, model=model, period=period, reference=reference, estimator=estimator
         )
     elif controller == "pi":
-        params = PIParams(d_min, d_max, k_p=k_p, k_i=k_i, k_v=k_v)
+        params = PIParams(d_min, d_max, k_p=k_p, k_i=k_i, k_v=k_v, hold_on_arrival=hold_on_arrival)
         ctl = PIController(target, params, period=period, reference=reference, estimator=estimator)
     else:
         raise ConfigurationError(f"controller must be 'smc' or 'pi', got {controller!r}")

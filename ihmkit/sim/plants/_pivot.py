@@ -11,11 +11,21 @@ not model (Sec. V), each a documented, defaulted parameter of :class:`PivotPlant
   paper's Eq. (1) (Coulomb + viscous; at rest it holds up to ``mu_kinetic f_n``);
 * the **deformation of semispherical rubber fingertips** (the paper's Fig. 3): Hertz
   contact, ``f_n = K max(0, d_c - d)^(3/2)``, soft near first contact and stiffer as
-  they press, so that the force is never negative and the tool's motion changes from
-  stuck to fast over about a millimetre of finger travel, as the paper observes; the
-  model's linear Eq. (3) is close to its secant over the 5.5 mm window (19 N against
-  Table II's 21 N at the clamping end). ``deformation="linear"`` gives
-  ``f_n = max(0, f0 - k d)``;
+  they press, so that the force is never negative. ``deformation="linear"`` gives
+  ``f_n = max(0, f0 - k d)``. ``K`` is set from what the paper's experiment 3 shows
+  (Sec. V): the heaviest tool nearly slipped out at the 5.5 mm window's ``d_max``, and
+  with ``d_max`` lowered by 0.5 mm it still broke free and turned. With stiction
+  ``mu_static``, the separation at which tool 3 breaks free at 45 deg and the one at which
+  it slips out are in the fixed ratio ``(2 grip_friction l cos 45 / mu_static)^(2/3)``
+  = 2.1 of fingertip squeeze, whatever ``K``; for the two to lie more than 0.5 mm apart
+  the slip-out squeeze must exceed 0.45 mm, so ``K <= 4.3e4 N/m^1.5``; ``K = 3.2e4``
+  puts it at 0.55 mm (the experiments' ``d_max`` sits at 0.6 mm) and the breakaway at
+  1.17 mm. For two hemispheres of radius ``R`` pressed together on a rigid tool,
+  ``K = 0.47 E* sqrt(R)``: ``R = 10`` mm gives ``E* = 0.68`` MPa, a soft rubber or
+  silicone. Over the 5.5 mm window the force then spans 0.5 to 15 N against Table II's
+  linear 2.3 to 23.6 N: the model's ``k`` is stiffer than the fingertips' secant (an
+  overestimate, as the paper says its model is) and its ``f0 / k`` coincides with
+  first contact ``d_c``;
 * a **tool that drops**: when the fingertips' tangential grip ``2 grip_friction f_n``
   cannot carry the tool's weight it slides out of the pinch; after ``slip_out`` m of
   that slide the plant raises :class:`~ihmkit.errors.GraspLostError` from its step,
@@ -38,8 +48,9 @@ instead chatter about zero velocity with an amplitude set by the step. 0.2 ms re
 the fastest dynamics here: the Stribeck drop crossed at a few hundred rad/s^2 and the
 finger lag. Halving it changes an open-loop stick-slip motion by less than 0.2 deg, and a
 closed-loop episode's RMS and maximum tracking errors by less than 0.25 and 0.5 deg (see
-the tests); the final error, set by where the last stick-slip jump ends, moves by up to a
-degree, as much as it moves with the camera noise's seed: it is a chaotic quantity, not a
+the tests; measured: at most 0.11 and 0.33 deg over the three tools and two seeds); the
+final error, set by where the last stick-slip jump ends, moved by up to 0.32 deg, about
+its spread over the camera noise's seeds (0.1-0.2 deg std): a sensitive quantity, not a
 numerical artefact.
 """
 
@@ -59,7 +70,7 @@ __all__ = ["PivotPlantParams", "PivotPlant", "paper_tool"]
 GRAVITY = 9.81
 ADDED_MASS = 15.67e-3  # kg, each mass the paper adds to tool 1, at 0.15 m from the axis
 ADDED_AT = 0.15
-TOOL1_COM = 0.10  # m: tool 1's centre-of-mass distance (the paper gives none; assumed)
+TOOL1_COM = 0.12  # m: Table II's l (the paper overestimates only I and m, Sec. V)
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,7 +88,10 @@ class PivotPlantParams:
     stribeck_velocity : float
         Sliding speed at which the Stribeck curve has fallen by 1/e, rad/s.
     sigma : float
-        Viscous coefficient, N m s/rad.
+        Viscous coefficient, N m s/rad: Table II's 0.2 by default (the paper calls only
+        its ``I`` and ``m`` overestimated); rubber's friction grows with the sliding
+        speed at low speeds (Grosch 1963, viscoelastic loss), which a viscous term
+        stands for.
     deformation : {"hertz", "linear"}
         The fingertips' force law (see the module docstring).
     contact_separation : float
@@ -106,10 +120,10 @@ class PivotPlantParams:
     mu_kinetic: float = 0.05
     mu_static: float = 0.06
     stribeck_velocity: float = 0.05
-    sigma: float = 0.02
+    sigma: float = 0.2
     deformation: str = "hertz"
     contact_separation: float = 175.0 / 3871.0
-    hertz_stiffness: float = 4.74e4
+    hertz_stiffness: float = 3.2e4
     f0: float = 175.0
     stiffness: float = 3871.0
     grip_friction: float = 1.0
@@ -165,7 +179,9 @@ class PivotPlantParams:
 def paper_tool(name: str, *, mass_scale: float = 1.0, **overrides) -> PivotPlantParams:
     """The plant of one of the paper's tools (Table I), optionally heavier.
 
-    Tool 1's centre of mass is assumed at 0.10 m (the paper gives none); tools 2 and 3
+    Tool 1's centre of mass is at Table II's ``l`` = 0.12 m: the paper says it
+    overestimated the inertia and the mass, not ``l``; with Table I's ``I / m`` =
+    0.0201 m^2 that is a uniform 26 cm rod held 1 cm from its end. Tools 2 and 3
     add one and two 15.67 g masses at 0.15 m (Sec. V), which moves it. ``mass_scale``
     scales mass and inertia together (a denser tool of the same shape). ``overrides``
     replace other parameters.
