@@ -129,6 +129,7 @@ class T42Plant:
         self._crept = 0.0
         self._pending_loss: str | None = None
         self._z: np.ndarray | None = None  # unknowns and multipliers of the last solve
+        self._active: tuple[tuple[int, int], ...] = ()  # (joint, 0 lower / 1 upper) on stops
         self._q: tuple[float, float] | None = None
         self._pose = Pose2D(0.5 * self.geometry.palm, 0.0, 0.0)
         self.lost: str | None = None
@@ -272,17 +273,43 @@ class T42Plant:
     def _nvars(self) -> int:
         return 3 if self.obj.shape == "cylinder" else 4
 
+    def _joint(self, q, v, j) -> tuple[float, tuple[float, float]]:
+        """Joint ``j`` (0: left proximal, 1: left distal, 2: right proximal, 3: right
+        distal) and its gradient over ``(phi_L1, phi_R1)``."""
+        g = self.geometry
+        side = j // 2
+        r1, r2 = self._fingers[side][0], self._fingers[side][1]
+        if j % 2 == 0:
+            return v[side], ((1.0, 0.0) if side == 0 else (0.0, 1.0))
+        d = -r1 / r2
+        return (g.rho * q[side] - r1 * v[side]) / r2, ((d, 0.0) if side == 0 else (0.0, d))
+
+    def _limit(self, j) -> tuple[float, float]:
+        g = self.geometry
+        return g.proximal_limits if j % 2 == 0 else g.distal_limits
+
+    def _constraints(self, q, v):
+        """Contact constraints of :meth:`_chain` and the rows of the stops in contact."""
+        _, h, G, *_ = self._chain(q, v)
+        h, G = list(h), [list(row) for row in G]
+        n = self._nvars()
+        for j, bound in self._active:
+            phi, (d0, d1) = self._joint(q, v, j)
+            h.append(phi - self._limit(j)[bound])
+            G.append([d0, d1] + [0.0] * (n - 2))
+        return h, G
+
     def _residual(self, z, q):
         n = self._nvars()
         v = (z[0], z[1], z[2], z[3] if n == 4 else 0.0)
-        _, h, G, *_ = self._chain(q, v)
+        h, G = self._constraints(q, v)
         grad = self._energy_gradient(q, v)
         mu = z[n:]
         out = [grad[j] + sum(G[i][j] * mu[i] for i in range(len(h))) for j in range(n)]
         out.extend(h)
         return out
 
-    def _solve(self, q, z0):
+    def _solve_once(self, q, z0):
         from scipy.optimize import root
 
         sol = root(self._residual, z0, args=(q,), method="hybr", options={"xtol": 1e-11})
@@ -290,6 +317,52 @@ class T42Plant:
         if not sol.success or max(abs(r) for r in self._residual(sol.x, q)) > 1e-8:
             return None
         return np.asarray(sol.x, dtype=float)
+
+    def _solve(self, q, z0):
+        """The equilibrium with the joint stops as one-sided contacts (an active set):
+        a joint driven past its stop rests on it, and leaves it once the stop would have
+        to pull. The set is kept from the last solve (warm start)."""
+        n = self._nvars()
+        m = 2 if self.obj.shape == "cylinder" else 3
+        active = list(self._active)
+        z = np.asarray(z0, dtype=float)
+        if z.size != n + m + len(active):  # the active set changed since z0
+            z = self._with_multipliers(z[:n], q)
+        for _ in range(8):
+            z = self._solve_once(q, z)
+            if z is None:
+                self._active = tuple(active)
+                return None
+            v = (z[0], z[1], z[2], z[3] if n == 4 else 0.0)
+            change = False
+            for k, (j, bound) in enumerate(list(active)):
+                mu = z[n + m + k]
+                # a stop pushes: the multiplier of a lower stop is <= 0, of an upper >= 0
+                if (bound == 0 and mu > 1e-9) or (bound == 1 and mu < -1e-9):
+                    active.remove((j, bound))
+                    change = True
+                    break
+            if not change:
+                for j in range(4):
+                    if any(a[0] == j for a in active):
+                        continue
+                    phi, _ = self._joint(q, v, j)
+                    lo, hi = self._limit(j)
+                    if phi < lo - 1e-12 or phi > hi + 1e-12:
+                        active.append((j, 0 if phi < lo else 1))
+                        change = True
+            if not change:
+                return z
+            if len({j // 2 for j, _ in active}) < len(active) and any(
+                sum(1 for a in active if a[0] // 2 == side) > 1 for side in (0, 1)
+            ):
+                # both joints of a finger on their stops: its tendon would go slack
+                self._active = tuple(active)
+                return None
+            self._active = tuple(active)
+            z = self._with_multipliers(z[:n], q)
+        self._active = tuple(active)
+        return None
 
     def _grasp(self, q) -> None:
         """First pinch: the symmetric chain at the mean servo angle, contact at grasp_at."""
@@ -307,8 +380,14 @@ class T42Plant:
             return g.proximal * math.cos(b1) + s0 * math.cos(b2) + half * math.sin(b2)
 
         lo, hi = g.proximal_limits
+        grid = np.linspace(lo, hi, 61)  # the most open pinch: the first crossing from lo
+        f = [centre_x(p) - 0.5 * g.palm for p in grid]
+        cross = [i for i in range(60) if f[i] * f[i + 1] <= 0.0]
         try:
-            p1 = brentq(lambda p: centre_x(p) - 0.5 * g.palm, lo, hi)
+            if not cross:
+                raise ValueError("no crossing")
+            i = cross[0]
+            p1 = brentq(lambda p: centre_x(p) - 0.5 * g.palm, grid[i], grid[i + 1])
         except ValueError as err:
             raise ConfigurationError(
                 f"{self.obj.name}: no pinch at servo angle {qm:.3f} rad with the contact at "
@@ -355,12 +434,10 @@ class T42Plant:
         """``z`` with the multipliers that best balance the energy gradient there."""
         n = self._nvars()
         v = (z[0], z[1], z[2], z[3] if n == 4 else 0.0)
-        _, h, G, *_ = self._chain(q, v)
+        h, G = self._constraints(q, v)
         grad = np.array(self._energy_gradient(q, v))
         mu, *_ = np.linalg.lstsq(np.array(G).T, -grad, rcond=None)
-        z = z.copy()
-        z[n:] = mu
-        return z
+        return np.concatenate([np.asarray(z[:n], dtype=float), mu])
 
     def _settle(self, q) -> None:
         z = self._solve(q, self._z)
@@ -422,7 +499,7 @@ class T42Plant:
             ("right proximal", joints[2], lo1, hi1),
             ("right distal", joints[3], lo2, hi2),
         ):
-            if not lo <= phi <= hi:
+            if not lo - 1e-7 <= phi <= hi + 1e-7:  # on a stop it rests at the limit
                 return f"the {name} joint passed its limit ({phi:.2f} rad not in [{lo}, {hi}])"
         if self.obj.shape == "prism":
             hold = min(self.obj.length, g.distal) / 6.0

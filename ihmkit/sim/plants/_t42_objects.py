@@ -48,8 +48,8 @@ class T42Geometry:
     k1: float = 0.06
     k2: float = 0.04
     phi_rest: tuple[float, float] = (-0.35, 0.0)
-    proximal_limits: tuple[float, float] = (-0.9, 1.6)
-    distal_limits: tuple[float, float] = (-0.25, 2.0)
+    proximal_limits: tuple[float, float] = (-0.35, 2.65)
+    distal_limits: tuple[float, float] = (0.0, 3.0)
     friction: float = 1.5
     min_squeeze: float = 0.05
 
