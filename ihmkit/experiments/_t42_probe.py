@@ -44,7 +44,7 @@ def probe_pmp_gains(
     clock,
     sleep,
     names: tuple[str, str] = ("left", "right"),
-    pmp1: float = 0.1,
+    pmp1: float = 0.2,
     pmp2: float = 0.08,
     symmetry_axis_x: float = 0.01778,
     settle: float = 0.5,
@@ -55,7 +55,10 @@ def probe_pmp_gains(
     back there, PMP1 back), each measured by the camera (:func:`estimate_pmp_gains`).
 
     The PMP2 probes are made off the symmetry axis, where the PMP2 rotation of Eq. (6)
-    is observable. The servos must be in position mode with torque on; they end where
+    is observable: ``pmp1`` of 0.2 rad takes the object about 7 mm off it on the T42
+    (``K_x`` about 38 mm/rad), twice the 4 mm within which the rotation drowns in
+    camera noise, and short of where a proximal joint comes to rest on its stop.
+    The servos must be in position mode with torque on; they end where
     they started.
     """
     start = bus.read_positions(list(names))

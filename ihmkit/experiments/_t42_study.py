@@ -9,7 +9,7 @@ seen (SP 1), in the paper's camera (0.31 mm per px here):
   two y lines with two orientations each. The paper's +-45 / +-60 deg are beyond what a
   rolling cylinder turns in this plant; the angles are scaled to +-8 / +-12 deg;
 * Fig. 6c: a line (sine of 60 px in x) and a circle (20 px) at 0.25 Hz at the left,
-  centre and right of the workspace (centres 50 px apart, 7-12 px towards the palm), with
+  centre and right of the workspace (lines 10 px apart, circles 32 px apart), with
   the servo rate limit raised to 1 rad/s (the line's peak speed is 94 px/s) and the gain
   to 2.5 /s.
 
@@ -41,10 +41,15 @@ __all__ = [
 T42_CASES = ("regulation", "tracking", "adaptive")
 
 SET_POINTS_XY = (
-    (0, 0), (45, 0), (45, 20), (-45, 20), (-45, 0), (0, -8), (60, 8), (90, 30), (-90, 30),
-    (-70, 32),
+    (0, 0), (22, 0), (22, 10), (-22, 10), (-22, 0), (0, -4), (30, 4), (45, 15), (-45, 15),
+    (-35, 16),
 )  # fmt: skip
-"""Fig. 6a in this plant: ``(du, dv)`` px from SP 1 (v towards the palm)."""
+"""Fig. 6a in this plant: ``(du, dv)`` px from SP 1 (v towards the palm). Every cylinder
+must reach them (as in the paper), so they lie in the workspace of the largest, the
+narrowest (mapped by :func:`~ihmkit.sim.t42_gain_map`): an arc about 61 px either side of
+SP 1 near its v, 48 px at 20 px towards the palm (the medium cylinder's: 78 and 72 px).
+SPs 8-10 sit at about three quarters of it, past where the releasing finger's proximal
+joint comes to rest on its stop and ``K_x`` falls from about 38 to 5-25 mm/rad."""
 
 SET_POINTS_XTHETA = ((-40, 6.0), (-40, 10.0), (40, -6.0), (40, -10.0))
 """Fig. 6b, green lines: ``(du px, alpha deg)`` (image angle, clockwise positive)."""
@@ -53,11 +58,13 @@ SET_POINTS_YTHETA = ((-4, 8.0), (-4, -8.0), (24, 8.0), (24, -8.0))
 """Fig. 6b, red lines: ``(dv px, alpha deg)``; the upper line first."""
 
 TRACKING_POSITIONS = {
-    "line": {"left": (-50.0, 10.0), "centre": (0.0, 10.0), "right": (50.0, 10.0)},
-    "circle": {"left": (-50.0, 12.0), "centre": (0.0, 7.0), "right": (50.0, 12.0)},
+    "line": {"left": (-10.0, 0.0), "centre": (0.0, 0.0), "right": (10.0, 0.0)},
+    "circle": {"left": (-32.0, 8.0), "centre": (0.0, 4.0), "right": (32.0, 8.0)},
 }
 """Fig. 6c: the references' centres, ``(du, dv)`` px from SP 1. The circles follow the
-workspace's arc (its v range shifts towards the palm at the sides)."""
+workspace's arc (its v range shifts towards the palm at the sides). A line of the paper's
+60 px amplitude spans most of this plant's 2 x 78 px workspace (medium cylinder), so the
+side lines can sit only 10 px off the centre; the side circles reach past the stops."""
 
 PAPER_REGULATION = {
     "cylinder-2cm": (110.0, 734.0),

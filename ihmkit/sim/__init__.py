@@ -14,7 +14,8 @@
   hand's object with the imperfections that make it differ from the controller's model,
   and the whole simulated VF hand around it in one call.
 * :func:`t42_hand` - a simulated Yale OpenHand T42 (:class:`~ihmkit.sim.plants.T42Plant`,
-  two position-only servos, the paper's camera as a :class:`T42Camera`).
+  two position-only servos, the paper's camera as a :class:`T42Camera`);
+  :func:`t42_gain_map` - its PMP gains over the workspace, by finite differences.
 """
 
 from ihmkit.sim._camera import LatentPoseSource
@@ -22,6 +23,7 @@ from ihmkit.sim._clock import SimClock
 from ihmkit.sim._hand import SimulatedHand
 from ihmkit.sim._pivot_hand import pivot_hand
 from ihmkit.sim._plant import ActuatorState, ImposedMotion, Plant
+from ihmkit.sim._t42_gains import T42GainMap, t42_gain_map
 from ihmkit.sim._t42_hand import T42_SERVOS, T42Camera, t42_hand, t42_pinch_angle
 from ihmkit.sim._vf_hand import vf_sim_hand
 from ihmkit.sim.plants import (
@@ -50,4 +52,6 @@ __all__ = [
     "t42_hand",
     "t42_pinch_angle",
     "T42_SERVOS",
+    "T42GainMap",
+    "t42_gain_map",
 ]

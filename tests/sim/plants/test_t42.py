@@ -202,3 +202,53 @@ def test_a_fault_script_can_drop_the_object():
     with pytest.raises(GraspLostError, match="bumped"):
         plant.step(0.01, act(0.47, 0.47))
     assert plant.lost == "bumped"
+
+
+def test_a_joint_driven_past_its_stop_rests_on_it():
+    """PMP1 far to the right opens the right finger's proximal joint onto its stop (the
+    T42's joint range); the object is still held, and the equilibrium is the energy
+    minimum with the stop as a bound (an independent SLSQP formulation)."""
+    name, q = "cylinder-3cm", 0.47
+    plant = grasped(name, q)
+    start = plant.joints, plant.object_pose
+    qa, qb = q + 0.5, q - 0.5
+    walk(plant, (q, q), (qa, qb), n=25)
+    assert plant.lost is None
+    lo = G.proximal_limits[0]
+    assert plant.joints[2] == pytest.approx(lo, abs=1e-9)  # on the stop
+    assert plant.joints[0] > lo + 0.1  # the left finger's is not
+    R = 0.5 * T42_OBJECTS[name].width
+    (j0l, e0l, _), (j0r, e0r, _) = pad_lines(start[0])
+    c0 = np.array([start[1].x, start[1].y])
+    s0l, s0r = (c0 - j0l) @ e0l, (c0 - j0r) @ e0r
+    b0l, b0r = math.atan2(e0l[1], e0l[0]), math.atan2(e0r[1], e0r[0])
+
+    def energy(z):
+        r1, r2 = G.phi_rest
+        return 0.5 * G.k1 * ((z[0] - r1) ** 2 + (z[2] - r1) ** 2) + 0.5 * G.k2 * (
+            (z[1] - r2) ** 2 + (z[3] - r2) ** 2
+        )
+
+    def constraints(z):
+        (jl, el, nl), (jr, er, nr) = pad_lines(z[:4])
+        bl, br = math.atan2(el[1], el[0]), math.atan2(er[1], er[0])
+        sl = s0l + R * ((z[6] - bl) - (0.0 - b0l))
+        sr = s0r - R * ((z[6] - br) - (0.0 - b0r))
+        return np.concatenate(
+            [
+                [G.r1 * z[0] + G.r2 * z[1] - G.rho * qa, G.r1 * z[2] + G.r2 * z[3] - G.rho * qb],
+                jl + sl * el + (R + G.pad) * nl - z[4:6],
+                jr + sr * er + (R + G.pad) * nr - z[4:6],
+            ]
+        )
+
+    bounds = [G.proximal_limits, G.distal_limits] * 2 + [(None, None)] * 3
+    z0 = np.array([*start[0], c0[0], c0[1], 0.0])
+    sol = minimize(energy, z0, constraints={"type": "eq", "fun": constraints}, bounds=bounds,
+                   method="SLSQP", options={"ftol": 1e-14, "maxiter": 500})  # fmt: skip
+    assert sol.success
+    pose = plant.object_pose
+    np.testing.assert_allclose(sol.x[4:7], [pose.x, pose.y, pose.theta], atol=2e-6)
+    # back towards the centre the joint leaves its stop again
+    walk(plant, (qa, qb), (q + 0.1, q - 0.1), n=25)
+    assert plant.joints[2] > lo + 0.01
