@@ -19,19 +19,31 @@ object closes the chain between the two pads:
   needs lifts the edge of the face off the pad (``N l / 6`` for a face of length ``l``
   pressed with ``N``), the prism rolls onto its corners: the flip of Fig. 9.
 
+Each joint turns within the T42's range of 0-3 rad (REFERENCE section 2) and rests on
+a hard stop at either end. Joint 0 is the finger's open posture, where its spring holds
+it: straight at the distal joint, 0.35 rad outward of the palm's normal at the proximal
+one (``T42Geometry.proximal_limits``, the spring's rest ``phi_rest``). A stop is a
+one-sided contact: a joint driven onto it (as the releasing finger's proximal joint is
+by the object when PMP1 pushes the object sideways) rests there and carries the load,
+the finger then turns at its distal joint alone, and it leaves the stop once the stop
+would have to pull (an active set over the equilibrium's conditions).
+
 The object's pose is where the spring energy (plus the rubber's rocking energy) is least
-under the tendon and contact constraints: a constrained minimum found by solving its
-first-order (KKT) conditions with :func:`scipy.optimize.root`, warm-started from the last
-step. The contact forces are the constraint multipliers. The grasp is lost - and
+under the tendon, contact and stop constraints: a constrained minimum found by solving
+its first-order (KKT) conditions with :func:`scipy.optimize.root`, warm-started from the
+last step. The contact forces are the constraint multipliers. The grasp is lost - and
 :class:`~ihmkit.errors.GraspLostError` raised from :meth:`T42Plant.step` - when a
 contact would leave its friction cone, a pad would stop pressing, a prism would flip,
-a contact would leave the end of a pad, a joint would pass its limit, or no
-equilibrium exists. Afterwards the object is gone: later steps do nothing and its pose
-stays where it was lost (the camera stops seeing it, see :class:`T42Camera`).
+a contact would leave the end of a pad, both joints of a finger would need their stops
+(its tendon would go slack), or no equilibrium exists. Afterwards the object is gone:
+later steps do nothing and its pose stays where it was lost (the camera stops seeing
+it, see :class:`T42Camera`).
 
 What the PMP model of the controller does not know, and this plant has: gains that vary
-over the workspace (here ``K_x`` by about 10 % from the centre to the edges, much
-less than the several-fold of REFERENCE section 2's physics model), the coupling of x,
+over the workspace (:func:`~ihmkit.sim.t42_gain_map`; medium cylinder: ``K_x`` about
+38 mm/rad while both proximal joints are off their stops, within about 13 mm of the
+axis, falling to 5-25 mm/rad once one rests on its stop, ``K_theta_y`` five times larger
+there; REFERENCE section 2's physics model: ``K_x`` 19-50 mm/rad), the coupling of x,
 y and rotation in both primitives (the object moves on an arc), the rolling of
 cylinders and the rocking of prisms, the RX servos' 0.29 deg steps, camera noise and
 latency (:class:`~ihmkit.sim.T42Camera`), and - seeded - fingers that differ from each
@@ -129,7 +141,6 @@ class T42Plant:
         self._crept = 0.0
         self._pending_loss: str | None = None
         self._z: np.ndarray | None = None  # unknowns and multipliers of the last solve
-        self._active: tuple[tuple[int, int], ...] = ()  # (joint, 0 lower / 1 upper) on stops
         self._q: tuple[float, float] | None = None
         self._pose = Pose2D(0.5 * self.geometry.palm, 0.0, 0.0)
         self.lost: str | None = None
@@ -262,8 +273,10 @@ class T42Plant:
         pL2 = (g.rho * q[0] - r1L * pL1) / r2L
         pR2 = (g.rho * q[1] - r1R * pR1) / r2R
         r1, r2 = g.phi_rest
-        dL = k1L * (pL1 - r1) - (r1L / r2L) * k2L * (pL2 - r2)
-        dR = k1R * (pR1 - r1) - (r1R / r2R) * k2R * (pR2 - r2)
+        lim1, lim2 = g.proximal_limits, g.distal_limits
+        stop = self._stop_torque
+        dL = k1L * (pL1 - r1) + stop(pL1, lim1) - (r1L / r2L) * (k2L * (pL2 - r2) + stop(pL2, lim2))
+        dR = k1R * (pR1 - r1) + stop(pR1, lim1) - (r1R / r2R) * (k2R * (pR2 - r2) + stop(pR2, lim2))
         if self.obj.shape == "cylinder":
             return (dL, dR, 0.0)
         kr = self._rocking
@@ -273,43 +286,27 @@ class T42Plant:
     def _nvars(self) -> int:
         return 3 if self.obj.shape == "cylinder" else 4
 
-    def _joint(self, q, v, j) -> tuple[float, tuple[float, float]]:
-        """Joint ``j`` (0: left proximal, 1: left distal, 2: right proximal, 3: right
-        distal) and its gradient over ``(phi_L1, phi_R1)``."""
-        g = self.geometry
-        side = j // 2
-        r1, r2 = self._fingers[side][0], self._fingers[side][1]
-        if j % 2 == 0:
-            return v[side], ((1.0, 0.0) if side == 0 else (0.0, 1.0))
-        d = -r1 / r2
-        return (g.rho * q[side] - r1 * v[side]) / r2, ((d, 0.0) if side == 0 else (0.0, d))
-
-    def _limit(self, j) -> tuple[float, float]:
-        g = self.geometry
-        return g.proximal_limits if j % 2 == 0 else g.distal_limits
-
-    def _constraints(self, q, v):
-        """Contact constraints of :meth:`_chain` and the rows of the stops in contact."""
-        _, h, G, *_ = self._chain(q, v)
-        h, G = list(h), [list(row) for row in G]
-        n = self._nvars()
-        for j, bound in self._active:
-            phi, (d0, d1) = self._joint(q, v, j)
-            h.append(phi - self._limit(j)[bound])
-            G.append([d0, d1] + [0.0] * (n - 2))
-        return h, G
+    def _stop_torque(self, phi: float, limits: tuple[float, float]) -> float:
+        """Torque of a joint's hard stops on it, N m (restoring, 0 between them)."""
+        lo, hi = limits
+        ks = self.geometry.stop_stiffness
+        if phi < lo:
+            return ks * (phi - lo)
+        if phi > hi:
+            return ks * (phi - hi)
+        return 0.0
 
     def _residual(self, z, q):
         n = self._nvars()
         v = (z[0], z[1], z[2], z[3] if n == 4 else 0.0)
-        h, G = self._constraints(q, v)
+        _, h, G, *_ = self._chain(q, v)
         grad = self._energy_gradient(q, v)
         mu = z[n:]
         out = [grad[j] + sum(G[i][j] * mu[i] for i in range(len(h))) for j in range(n)]
         out.extend(h)
         return out
 
-    def _solve_once(self, q, z0):
+    def _solve(self, q, z0):
         from scipy.optimize import root
 
         sol = root(self._residual, z0, args=(q,), method="hybr", options={"xtol": 1e-11})
@@ -317,52 +314,6 @@ class T42Plant:
         if not sol.success or max(abs(r) for r in self._residual(sol.x, q)) > 1e-8:
             return None
         return np.asarray(sol.x, dtype=float)
-
-    def _solve(self, q, z0):
-        """The equilibrium with the joint stops as one-sided contacts (an active set):
-        a joint driven past its stop rests on it, and leaves it once the stop would have
-        to pull. The set is kept from the last solve (warm start)."""
-        n = self._nvars()
-        m = 2 if self.obj.shape == "cylinder" else 3
-        active = list(self._active)
-        z = np.asarray(z0, dtype=float)
-        if z.size != n + m + len(active):  # the active set changed since z0
-            z = self._with_multipliers(z[:n], q)
-        for _ in range(8):
-            z = self._solve_once(q, z)
-            if z is None:
-                self._active = tuple(active)
-                return None
-            v = (z[0], z[1], z[2], z[3] if n == 4 else 0.0)
-            change = False
-            for k, (j, bound) in enumerate(list(active)):
-                mu = z[n + m + k]
-                # a stop pushes: the multiplier of a lower stop is <= 0, of an upper >= 0
-                if (bound == 0 and mu > 1e-9) or (bound == 1 and mu < -1e-9):
-                    active.remove((j, bound))
-                    change = True
-                    break
-            if not change:
-                for j in range(4):
-                    if any(a[0] == j for a in active):
-                        continue
-                    phi, _ = self._joint(q, v, j)
-                    lo, hi = self._limit(j)
-                    if phi < lo - 1e-12 or phi > hi + 1e-12:
-                        active.append((j, 0 if phi < lo else 1))
-                        change = True
-            if not change:
-                return z
-            if len({j // 2 for j, _ in active}) < len(active) and any(
-                sum(1 for a in active if a[0] // 2 == side) > 1 for side in (0, 1)
-            ):
-                # both joints of a finger on their stops: its tendon would go slack
-                self._active = tuple(active)
-                return None
-            self._active = tuple(active)
-            z = self._with_multipliers(z[:n], q)
-        self._active = tuple(active)
-        return None
 
     def _grasp(self, q) -> None:
         """First pinch: the symmetric chain at the mean servo angle, contact at grasp_at."""
@@ -434,7 +385,7 @@ class T42Plant:
         """``z`` with the multipliers that best balance the energy gradient there."""
         n = self._nvars()
         v = (z[0], z[1], z[2], z[3] if n == 4 else 0.0)
-        h, G = self._constraints(q, v)
+        _, h, G, *_ = self._chain(q, v)
         grad = np.array(self._energy_gradient(q, v))
         mu, *_ = np.linalg.lstsq(np.array(G).T, -grad, rcond=None)
         return np.concatenate([np.asarray(z[:n], dtype=float), mu])
@@ -499,8 +450,12 @@ class T42Plant:
             ("right proximal", joints[2], lo1, hi1),
             ("right distal", joints[3], lo2, hi2),
         ):
-            if not lo - 1e-7 <= phi <= hi + 1e-7:  # on a stop it rests at the limit
-                return f"the {name} joint passed its limit ({phi:.2f} rad not in [{lo}, {hi}])"
+            past = max(lo - phi, phi - hi)
+            if past > g.stop_give:  # pressed into its stop beyond what the stop gives
+                return (
+                    f"the {name} joint was forced {past:.3f} rad past its stop ({phi:.2f} rad, "
+                    f"range [{lo}, {hi}]): the finger jams against the object"
+                )
         if self.obj.shape == "prism":
             hold = min(self.obj.length, g.distal) / 6.0
             kr = self._rocking

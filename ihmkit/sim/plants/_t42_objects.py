@@ -31,7 +31,15 @@ class T42Geometry:
     phi_rest : tuple of float
         Spring rest angles ``(proximal, distal)``, rad (closing positive).
     proximal_limits, distal_limits : tuple of float
-        Joint ranges, rad.
+        Joint ranges, rad, between hard stops: the T42's 0-3 rad from the finger's open
+        posture, which is 0.35 rad outward at the proximal joint (where its spring
+        rests) and straight at the distal one.
+    stop_stiffness : float
+        Stiffness of a joint's hard stops, N m/rad: stiff (a hundred times the proximal
+        spring) but not rigid, as a printed finger pressed onto a printed stop flexes.
+    stop_give : float
+        Largest flex into a stop, rad; pressed further, the finger jams against the
+        object and the grasp is reported lost.
     friction : float
         Pad friction coefficient.
     min_squeeze : float
@@ -52,6 +60,8 @@ class T42Geometry:
     distal_limits: tuple[float, float] = (0.0, 3.0)
     friction: float = 1.5
     min_squeeze: float = 0.05
+    stop_stiffness: float = 6.0
+    stop_give: float = 0.1
 
 
 @dataclass(frozen=True, slots=True)

@@ -207,7 +207,7 @@ def test_a_fault_script_can_drop_the_object():
 def test_a_joint_driven_past_its_stop_rests_on_it():
     """PMP1 far to the right opens the right finger's proximal joint onto its stop (the
     T42's joint range); the object is still held, and the equilibrium is the energy
-    minimum with the stop as a bound (an independent SLSQP formulation)."""
+    minimum with the stop's stiff spring (an independent SLSQP formulation)."""
     name, q = "cylinder-3cm", 0.47
     plant = grasped(name, q)
     start = plant.joints, plant.object_pose
@@ -215,7 +215,7 @@ def test_a_joint_driven_past_its_stop_rests_on_it():
     walk(plant, (q, q), (qa, qb), n=25)
     assert plant.lost is None
     lo = G.proximal_limits[0]
-    assert plant.joints[2] == pytest.approx(lo, abs=1e-9)  # on the stop
+    assert lo - 0.02 < plant.joints[2] < lo  # on the stop, pressed slightly into it
     assert plant.joints[0] > lo + 0.1  # the left finger's is not
     R = 0.5 * T42_OBJECTS[name].width
     (j0l, e0l, _), (j0r, e0r, _) = pad_lines(start[0])
@@ -225,9 +225,13 @@ def test_a_joint_driven_past_its_stop_rests_on_it():
 
     def energy(z):
         r1, r2 = G.phi_rest
-        return 0.5 * G.k1 * ((z[0] - r1) ** 2 + (z[2] - r1) ** 2) + 0.5 * G.k2 * (
+        springs = 0.5 * G.k1 * ((z[0] - r1) ** 2 + (z[2] - r1) ** 2) + 0.5 * G.k2 * (
             (z[1] - r2) ** 2 + (z[3] - r2) ** 2
         )
+        stops = 0.0
+        for phi, (a, b) in zip(z[:4], [G.proximal_limits, G.distal_limits] * 2, strict=True):
+            stops += 0.5 * G.stop_stiffness * (min(0.0, phi - a) ** 2 + max(0.0, phi - b) ** 2)
+        return springs + stops
 
     def constraints(z):
         (jl, el, nl), (jr, er, nr) = pad_lines(z[:4])
@@ -242,13 +246,20 @@ def test_a_joint_driven_past_its_stop_rests_on_it():
             ]
         )
 
-    bounds = [G.proximal_limits, G.distal_limits] * 2 + [(None, None)] * 3
     z0 = np.array([*start[0], c0[0], c0[1], 0.0])
-    sol = minimize(energy, z0, constraints={"type": "eq", "fun": constraints}, bounds=bounds,
-                   method="SLSQP", options={"ftol": 1e-14, "maxiter": 500})  # fmt: skip
+    sol = minimize(energy, z0, constraints={"type": "eq", "fun": constraints}, method="SLSQP",
+                   options={"ftol": 1e-14, "maxiter": 500})  # fmt: skip
     assert sol.success
     pose = plant.object_pose
     np.testing.assert_allclose(sol.x[4:7], [pose.x, pose.y, pose.theta], atol=2e-6)
     # back towards the centre the joint leaves its stop again
     walk(plant, (qa, qb), (q + 0.1, q - 0.1), n=25)
     assert plant.joints[2] > lo + 0.01
+
+
+def test_a_finger_forced_far_into_its_stop_jams():
+    """Closing a wide prism drives both proximal joints onto their stops; squeezing on,
+    the fingers press into them until they jam, reported as a lost grasp."""
+    plant = grasped("prism-4x6cm", 0.274)
+    with pytest.raises(GraspLostError, match="past its stop"):
+        walk(plant, (0.274, 0.274), (0.274 + 0.4, 0.274 + 0.4), n=20)
