@@ -90,7 +90,7 @@ def run_t42_episode(
         Eq. (20) with the adaptive correction, or Eq. (16).
     **options
         Any field of :class:`T42ControlOptions`, and: ``gains`` (PMPGains; probed when
-        None), ``probe`` (``(pmp1, pmp2)`` rad, default ``(0.2, 0.08)``), ``names``
+        None), ``probe`` (``(pmp1, pmp2)`` rad, default ``(0.2, 0.12)``), ``names``
         (``("left", "right")``),
         ``limits`` (per servo ``(lo, hi)`` rad; default 1 rad either side of the start),
         ``tolerance_px`` (3), ``angle_tolerance`` (2 deg, rad), ``hold_s`` (1),
@@ -155,7 +155,7 @@ def run_t42_episode(
         bus.set_torque(True, list(names))
         _first_pose(source, clock, sleep, max_age)
         if gains is None:
-            pmp1, pmp2 = options.get("probe", (0.2, 0.08))
+            pmp1, pmp2 = options.get("probe", (0.2, 0.12))
             gains = probe_pmp_gains(bus, source, clock=clock, sleep=sleep, names=names,
                                     pmp1=pmp1, pmp2=pmp2, max_pose_age=max_age,
                                     symmetry_axis_x=ctl_opts.symmetry_axis_x)  # fmt: skip

@@ -45,26 +45,31 @@ def probe_pmp_gains(
     sleep,
     names: tuple[str, str] = ("left", "right"),
     pmp1: float = 0.2,
-    pmp2: float = 0.08,
+    pmp2: float = 0.12,
     symmetry_axis_x: float = 0.01778,
     settle: float = 0.5,
-    average: float = 0.3,
+    average: float = 0.5,
     max_pose_age: float = 0.25,
 ) -> PMPGains:
-    """Estimate the PMP gains from four small probing motions (PMP1 out, PMP2 in and
-    back there, PMP1 back), each measured by the camera (:func:`estimate_pmp_gains`).
+    """Estimate the PMP gains from seven small probing motions, each measured by the
+    camera (:func:`estimate_pmp_gains`): PMP1 out to one side of the symmetry axis, PMP2
+    out (opening) and back there, PMP1 across to the other side, PMP2 out and back
+    there, PMP1 back. PMP2 opens rather than closes because closing the tendons turns
+    the proximal joints outward, towards their stops, where the gains change.
 
     The PMP2 probes are made off the symmetry axis, where the PMP2 rotation of Eq. (6)
     is observable: ``pmp1`` of 0.2 rad takes the object about 7 mm off it on the T42
     (``K_x`` about 38 mm/rad), twice the 4 mm within which the rotation drowns in
-    camera noise, and short of where a proximal joint comes to rest on its stop.
-    The servos must be in position mode with torque on; they end where
-    they started.
+    camera noise, and short of where a proximal joint comes to rest on its stop. Probing
+    on both sides cancels the rotation a PMP2 makes on the axis itself when the fingers
+    differ, which Eq. (6) does not have and which would otherwise bias ``K_theta_y``.
+    The servos must be in position mode with torque on; they end where they started.
     """
     start = bus.read_positions(list(names))
     q = np.array([start[names[0]], start[names[1]]], dtype=float)
-    moves = [np.array([pmp1, -pmp1]), np.array([pmp2, pmp2]), np.array([-pmp2, -pmp2]),
-             np.array([-pmp1, pmp1])]  # fmt: skip
+    out, across = np.array([pmp1, -pmp1]), np.array([-2.0 * pmp1, 2.0 * pmp1])
+    opening = np.array([-pmp2, -pmp2])
+    moves = [out, opening, -opening, across, opening, -opening, out]
     period = 1.0 / 30.0
     dq, dpose, p = [], [], []
     before = _mean_pose(pose_source, clock, sleep, average, max_pose_age, period)
