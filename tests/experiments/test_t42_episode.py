@@ -143,3 +143,18 @@ def test_bad_options_and_set_points():
     with pytest.raises(ValueError):
         TrackingReference("square", (0, 0), 10.0)
     assert np.isfinite(TrackingReference("line", (0, 0), 10.0).duration)
+
+
+def test_probing_observes_k_theta_y_on_the_t42_plant():
+    """Probed off the axis on both sides, PMP2 opening: K_theta_y of the seeded,
+    mismatched T42 plant comes out near the nominal plant's finite-difference value."""
+    from ihmkit.sim import t42_gain_map
+
+    m = t42_gain_map("cylinder-3cm", pmp1=(-0.2, 0.2), pmp2=(0.0,))
+    truth = float(np.mean(m.k_theta_y))
+    assert truth < 0
+    for seed in (1, 2):
+        hand = t42_hand("cylinder-3cm", seed=seed)
+        u, v, _ = start_px(hand)
+        result = run_t42_episode(hand, [(u, v)], adaptive=False, timeout_s=2.0)
+        assert result.gains.k_theta_y == pytest.approx(truth, rel=0.3)
