@@ -38,8 +38,9 @@ class T42Geometry:
         Stiffness of a joint's hard stops, N m/rad: stiff (a hundred times the proximal
         spring) but not rigid, as a printed finger pressed onto a printed stop flexes.
     stop_give : float
-        Largest flex into a stop, rad; pressed further, the finger jams against the
-        object and the grasp is reported lost.
+        Largest flex into a stop, rad, that the stiff-stop model stands for; pressed
+        further (far beyond what the controller's squeeze band asks), the finger is
+        taken to jam against the object and the grasp is reported lost.
     friction : float
         Pad friction coefficient.
     min_squeeze : float
@@ -61,7 +62,7 @@ class T42Geometry:
     friction: float = 1.5
     min_squeeze: float = 0.05
     stop_stiffness: float = 6.0
-    stop_give: float = 0.1
+    stop_give: float = 0.3
 
 
 @dataclass(frozen=True, slots=True)

@@ -260,6 +260,9 @@ def test_a_joint_driven_past_its_stop_rests_on_it():
 def test_a_finger_forced_far_into_its_stop_jams():
     """Closing a wide prism drives both proximal joints onto their stops; squeezing on,
     the fingers press into them until they jam, reported as a lost grasp."""
-    plant = grasped("prism-4x6cm", 0.274)
+    plant = grasped("prism-4x6cm", 0.274, geometry=T42Geometry(stop_give=0.05))
+    walk(plant, (0.274, 0.274), (0.274 + 0.1, 0.274 + 0.1), n=5)
+    assert G.proximal_limits[0] - 0.05 < plant.joints[0] < G.proximal_limits[0]
+    assert plant.contact_forces[0] > 3.0  # squeezed much harder than the first pinch
     with pytest.raises(GraspLostError, match="past its stop"):
-        walk(plant, (0.274, 0.274), (0.274 + 0.4, 0.274 + 0.4), n=20)
+        walk(plant, (0.374, 0.374), (0.274 + 0.4, 0.274 + 0.4), n=20)
