@@ -49,7 +49,7 @@ must reach them (as in the paper), so they lie in the workspace of the largest, 
 narrowest (mapped by :func:`~ihmkit.sim.t42_gain_map`): an arc about 61 px either side of
 SP 1 near its v, 48 px at 20 px towards the palm (the medium cylinder's: 78 and 72 px).
 SPs 8-10 sit at about three quarters of it, past where the releasing finger's proximal
-joint comes to rest on its stop and ``K_x`` falls from about 38 to 5-25 mm/rad."""
+joint comes to rest on its stop and ``K_x`` falls from about 38 to 6-25 mm/rad."""
 
 SET_POINTS_XTHETA = ((-40, 6.0), (-40, 10.0), (40, -6.0), (40, -10.0))
 """Fig. 6b, green lines: ``(du px, alpha deg)`` (image angle, clockwise positive)."""

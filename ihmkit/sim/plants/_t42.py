@@ -42,7 +42,7 @@ it, see :class:`T42Camera`).
 What the PMP model of the controller does not know, and this plant has: gains that vary
 over the workspace (:func:`~ihmkit.sim.t42_gain_map`; medium cylinder: ``K_x`` about
 38 mm/rad while both proximal joints are off their stops, within about 13 mm of the
-axis, falling to 5-25 mm/rad once one rests on its stop, ``K_theta_y`` five times larger
+axis, falling to 6-25 mm/rad once one rests on its stop, ``K_theta_y`` five times larger
 there; REFERENCE section 2's physics model: ``K_x`` 19-50 mm/rad), the coupling of x,
 y and rotation in both primitives (the object moves on an arc), the rolling of
 cylinders and the rocking of prisms, the RX servos' 0.29 deg steps, camera noise and
