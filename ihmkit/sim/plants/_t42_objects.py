@@ -31,7 +31,16 @@ class T42Geometry:
     phi_rest : tuple of float
         Spring rest angles ``(proximal, distal)``, rad (closing positive).
     proximal_limits, distal_limits : tuple of float
-        Joint ranges, rad.
+        Joint ranges, rad, between hard stops: the T42's 0-3 rad from the finger's open
+        posture, which is 0.35 rad outward at the proximal joint (where its spring
+        rests) and straight at the distal one.
+    stop_stiffness : float
+        Stiffness of a joint's hard stops, N m/rad: stiff (a hundred times the proximal
+        spring) but not rigid, as a printed finger pressed onto a printed stop flexes.
+    stop_give : float
+        Largest flex into a stop, rad, that the stiff-stop model stands for; pressed
+        further (far beyond what the controller's squeeze band asks), the finger is
+        taken to jam against the object and the grasp is reported lost.
     friction : float
         Pad friction coefficient.
     min_squeeze : float
@@ -48,10 +57,12 @@ class T42Geometry:
     k1: float = 0.06
     k2: float = 0.04
     phi_rest: tuple[float, float] = (-0.35, 0.0)
-    proximal_limits: tuple[float, float] = (-0.9, 1.6)
-    distal_limits: tuple[float, float] = (-0.25, 2.0)
+    proximal_limits: tuple[float, float] = (-0.35, 2.65)
+    distal_limits: tuple[float, float] = (0.0, 3.0)
     friction: float = 1.5
     min_squeeze: float = 0.05
+    stop_stiffness: float = 6.0
+    stop_give: float = 0.3
 
 
 @dataclass(frozen=True, slots=True)
