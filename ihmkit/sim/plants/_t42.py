@@ -19,19 +19,31 @@ object closes the chain between the two pads:
   needs lifts the edge of the face off the pad (``N l / 6`` for a face of length ``l``
   pressed with ``N``), the prism rolls onto its corners: the flip of Fig. 9.
 
+Each joint turns within the T42's range of 0-3 rad (REFERENCE section 2) and rests on
+a hard stop at either end. Joint 0 is the finger's open posture, where its spring holds
+it: straight at the distal joint, 0.35 rad outward of the palm's normal at the proximal
+one (``T42Geometry.proximal_limits``, the spring's rest ``phi_rest``). A stop is a
+one-sided contact: a joint driven onto it (as the releasing finger's proximal joint is
+by the object when PMP1 pushes the object sideways) rests there and carries the load,
+the finger then turns at its distal joint alone, and it leaves the stop once the stop
+would have to pull (an active set over the equilibrium's conditions).
+
 The object's pose is where the spring energy (plus the rubber's rocking energy) is least
-under the tendon and contact constraints: a constrained minimum found by solving its
-first-order (KKT) conditions with :func:`scipy.optimize.root`, warm-started from the last
-step. The contact forces are the constraint multipliers. The grasp is lost - and
+under the tendon, contact and stop constraints: a constrained minimum found by solving
+its first-order (KKT) conditions with :func:`scipy.optimize.root`, warm-started from the
+last step. The contact forces are the constraint multipliers. The grasp is lost - and
 :class:`~ihmkit.errors.GraspLostError` raised from :meth:`T42Plant.step` - when a
 contact would leave its friction cone, a pad would stop pressing, a prism would flip,
-a contact would leave the end of a pad, a joint would pass its limit, or no
-equilibrium exists. Afterwards the object is gone: later steps do nothing and its pose
-stays where it was lost (the camera stops seeing it, see :class:`T42Camera`).
+a contact would leave the end of a pad, both joints of a finger would need their stops
+(its tendon would go slack), or no equilibrium exists. Afterwards the object is gone:
+later steps do nothing and its pose stays where it was lost (the camera stops seeing
+it, see :class:`T42Camera`).
 
 What the PMP model of the controller does not know, and this plant has: gains that vary
-over the workspace (here ``K_x`` by about 10 % from the centre to the edges, much
-less than the several-fold of REFERENCE section 2's physics model), the coupling of x,
+over the workspace (:func:`~ihmkit.sim.t42_gain_map`; medium cylinder: ``K_x`` about
+38 mm/rad while both proximal joints are off their stops, within about 13 mm of the
+axis, falling to 6-25 mm/rad once one rests on its stop, ``K_theta_y`` five times larger
+there; REFERENCE section 2's physics model: ``K_x`` 19-50 mm/rad), the coupling of x,
 y and rotation in both primitives (the object moves on an arc), the rolling of
 cylinders and the rocking of prisms, the RX servos' 0.29 deg steps, camera noise and
 latency (:class:`~ihmkit.sim.T42Camera`), and - seeded - fingers that differ from each
@@ -261,8 +273,10 @@ class T42Plant:
         pL2 = (g.rho * q[0] - r1L * pL1) / r2L
         pR2 = (g.rho * q[1] - r1R * pR1) / r2R
         r1, r2 = g.phi_rest
-        dL = k1L * (pL1 - r1) - (r1L / r2L) * k2L * (pL2 - r2)
-        dR = k1R * (pR1 - r1) - (r1R / r2R) * k2R * (pR2 - r2)
+        lim1, lim2 = g.proximal_limits, g.distal_limits
+        stop = self._stop_torque
+        dL = k1L * (pL1 - r1) + stop(pL1, lim1) - (r1L / r2L) * (k2L * (pL2 - r2) + stop(pL2, lim2))
+        dR = k1R * (pR1 - r1) + stop(pR1, lim1) - (r1R / r2R) * (k2R * (pR2 - r2) + stop(pR2, lim2))
         if self.obj.shape == "cylinder":
             return (dL, dR, 0.0)
         kr = self._rocking
@@ -271,6 +285,16 @@ class T42Plant:
     # ---- equilibrium ---------------------------------------------------------------------
     def _nvars(self) -> int:
         return 3 if self.obj.shape == "cylinder" else 4
+
+    def _stop_torque(self, phi: float, limits: tuple[float, float]) -> float:
+        """Torque of a joint's hard stops on it, N m (restoring, 0 between them)."""
+        lo, hi = limits
+        ks = self.geometry.stop_stiffness
+        if phi < lo:
+            return ks * (phi - lo)
+        if phi > hi:
+            return ks * (phi - hi)
+        return 0.0
 
     def _residual(self, z, q):
         n = self._nvars()
@@ -307,8 +331,14 @@ class T42Plant:
             return g.proximal * math.cos(b1) + s0 * math.cos(b2) + half * math.sin(b2)
 
         lo, hi = g.proximal_limits
+        grid = np.linspace(lo, hi, 61)  # the most open pinch: the first crossing from lo
+        f = [centre_x(p) - 0.5 * g.palm for p in grid]
+        cross = [i for i in range(60) if f[i] * f[i + 1] <= 0.0]
         try:
-            p1 = brentq(lambda p: centre_x(p) - 0.5 * g.palm, lo, hi)
+            if not cross:
+                raise ValueError("no crossing")
+            i = cross[0]
+            p1 = brentq(lambda p: centre_x(p) - 0.5 * g.palm, grid[i], grid[i + 1])
         except ValueError as err:
             raise ConfigurationError(
                 f"{self.obj.name}: no pinch at servo angle {qm:.3f} rad with the contact at "
@@ -358,9 +388,7 @@ class T42Plant:
         _, h, G, *_ = self._chain(q, v)
         grad = np.array(self._energy_gradient(q, v))
         mu, *_ = np.linalg.lstsq(np.array(G).T, -grad, rcond=None)
-        z = z.copy()
-        z[n:] = mu
-        return z
+        return np.concatenate([np.asarray(z[:n], dtype=float), mu])
 
     def _settle(self, q) -> None:
         z = self._solve(q, self._z)
@@ -422,8 +450,12 @@ class T42Plant:
             ("right proximal", joints[2], lo1, hi1),
             ("right distal", joints[3], lo2, hi2),
         ):
-            if not lo <= phi <= hi:
-                return f"the {name} joint passed its limit ({phi:.2f} rad not in [{lo}, {hi}])"
+            past = max(lo - phi, phi - hi)
+            if past > g.stop_give:  # pressed into its stop beyond what the stop gives
+                return (
+                    f"the {name} joint was forced {past:.3f} rad past its stop ({phi:.2f} rad, "
+                    f"range [{lo}, {hi}]): the finger jams against the object"
+                )
         if self.obj.shape == "prism":
             hold = min(self.obj.length, g.distal) / 6.0
             kr = self._rocking
