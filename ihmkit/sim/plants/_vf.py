@@ -57,7 +57,13 @@ from ihmkit.sim._plant import ActuatorState, ImposedMotion
 from ihmkit.sim.plants._vf_contact import follower_angle, holding_angle
 from ihmkit.sim.plants._vf_held import HeldObject
 from ihmkit.sim.plants._vf_imperfections import VFImperfections
-from ihmkit.sim.plants._vf_turn import Linkage, repin, start_linkage
+from ihmkit.sim.plants._vf_turn import (
+    Linkage,
+    left_pad_gaps,
+    pin_from_right,
+    repin,
+    start_linkage,
+)
 from ihmkit.state import Finger, FingerSpaceState, Friction, Pose2D
 
 __all__ = ["VFPlant"]
@@ -159,6 +165,7 @@ class VFPlant:
         self.lost: str | None = None
         """Why the grasp was lost, or None while the object is held."""
         self._turn: Linkage | None = None
+        self._pinned: Linkage | None = None  # {high, high} entered flat on the right
         self._impose_all = False
         hold_left = flat_on is Finger.LEFT
         self._lay(hold_left, start.face, start.d_left if hold_left else start.d_right)
@@ -186,6 +193,8 @@ class VFPlant:
     def turning(self) -> float | None:
         """During a turn, how far the object has turned from the face it started on,
         rad (positive clockwise in the lab's naming); None when it lies on a face."""
+        if self._pinned is not None:
+            return self._pinned.moved
         return None if self._turn is None else self._turn.progress
 
     @property
@@ -207,7 +216,7 @@ class VFPlant:
         face against the left finger, ``V`` on the right, projected onto the finger when
         it does not touch) and ``face`` the face against the left finger. During a turn,
         the state it started from."""
-        if self._turn is not None:
+        if self._turn is not None or self._pinned is not None:
             return self._turn_start
         dl, dr = self._obj.model_distances(self._th_l, self._th_r)
         return FingerSpaceState(dl, dr, self._obj.face)
@@ -215,8 +224,8 @@ class VFPlant:
     @property
     def object_pose(self) -> Pose2D:
         """The object's true pose in the hand frame (centroid, orientation), m and rad."""
-        if self._turn is not None:
-            t = self._turn
+        t = self._turn if self._pinned is None else self._pinned
+        if t is not None:
             return Pose2D(t.x, t.y, _wrap(t.theta))
         x, y, theta = self._obj.pose(self._th_l, self._th_r)
         return Pose2D(x, y, _wrap(theta))
@@ -333,7 +342,9 @@ class VFPlant:
             why, blocked = self._step_turn(drive_l, drive_r, ql, qr)
         else:
             why = None
-            if self._turn is not None:
+            if self._pinned is not None:
+                why = self._end_pinned(hold)
+            elif self._turn is not None:
                 why = self._end_turn_early()
             if why is None and hold is not None and hold != self._obj.hold_left:
                 self._switch_hold(hold)
@@ -394,15 +405,15 @@ class VFPlant:
     def _step_turn(self, drive_l, drive_r, ql, qr) -> tuple[str | None, bool]:
         """One substep in {high, high}; returns (why lost, whether the driver is blocked)."""
         if not (drive_l or drive_r):
-            return (self._solve_slide(hold_driver=True) if self._turn is None else None), False
+            idle = self._turn is None and self._pinned is None
+            return (self._solve_slide(hold_driver=True) if idle else None), False
         angle = ql if drive_l else qr
+        if self._pinned is not None or (self._turn is None and not self._obj.hold_left):
+            return self._step_pinned(drive_l, angle)
         if self._turn is None:
-            if not self._obj.hold_left or self._obj.tilt != 0.0:
+            if self._obj.tilt != 0.0:
                 # a turn starts from the object flat on the left finger, in contact
-                if self._obj.hold_left:
-                    self._lay(True, self._obj.face, self._obj.d_flat)
-                else:
-                    self._switch_hold(True)
+                self._lay(True, self._obj.face, self._obj.d_flat)
                 why = self._solve_slide(hold_driver=drive_l, angle=angle)
                 return why, False
             for cw in (True, False):
@@ -444,6 +455,80 @@ class VFPlant:
                 return why, False
             return self._step_turn(drive_l, drive_r, ql, qr)
         return self._accept_turn(turn, drive_l, angle), False
+
+    def _step_pinned(self, left_drives: bool, angle: float) -> tuple[str | None, bool]:
+        """{high, high} with the object flat on the right finger: it stays pinned at its
+        two contacts (:func:`~ihmkit.sim.plants._vf_turn.pin_from_right`), whatever the
+        finger it lay flat on, until a face lies flat on the left finger; from there a
+        turn goes on as from any face flat on the left (the next substep)."""
+        turn = self._pinned
+        if turn is None:
+            if abs(angle - (self._th_l if left_drives else self._th_r)) <= 1e-12:
+                return None, False  # nothing moves
+            start = self.state
+            gaps0 = left_pad_gaps(
+                self._obj, self._obj.pose(self._th_l, self._th_r), self._th_l, self._touch
+            )
+            turn = pin_from_right(
+                self._obj, self._touch, self._d_touch, self._th_l, self._th_r, left_drives, angle
+            )
+            if turn is None or turn == "apart":
+                return (_APART if turn else None), turn is None
+            self._turn_start, self._gaps0 = start, dict(gaps0)
+        else:
+            out = turn.solve(left_drives, angle)
+            if out == "apart":
+                return _APART, False
+            if out is not None:
+                return None, True  # jammed
+        turn = repin(self._obj, turn, left_drives, angle)  # another corner reaching the pad
+        start = self._turn_start  # the contacts are where they were: the slide's check
+        why = self._check(turn.th_l, turn.th_r, (start.d_left, start.d_right))
+        if why is not None:
+            return why, False
+        self._th_l, self._th_r = turn.th_l, turn.th_r
+        self._pinned = turn
+        for i, gap in left_pad_gaps(
+            self._obj, (turn.x, turn.y, turn.theta), turn.th_l, self._touch
+        ):
+            g0 = self._gaps0[i]
+            if gap <= 0.0 < g0 or g0 < 0.0 <= gap:  # a face lies flat on the left finger
+                return self._settle_left(i), False
+        return None, False
+
+    def _settle_left(self, corner: int) -> str | None:
+        """End a pinned phase: the face between the left pin and ``corner`` lies flat on
+        the left finger, the driving finger where it is, the other in contact."""
+        turn, obj = self._pinned, self._obj
+        self._pinned = None
+        pin, n = self._touch, obj.n
+        face = pin if corner == (pin + 1) % n else corner  # face k runs from P1 = k to P0
+        p0 = (face + 1) % n
+        c, s = math.cos(turn.theta), math.sin(turn.theta)
+        vx, vy = obj.verts[p0]
+        px, py = turn.x + c * vx - s * vy, turn.y + s * vx + c * vy
+        d = px * math.cos(turn.th_l) + py * math.sin(turn.th_l)
+        self._lay(True, face, d)
+        return self._solve_slide(hold_driver=True)
+
+    def _end_pinned(self, hold: bool | None) -> str | None:
+        """A slide mode during a pinned phase: the object settles flat on the left
+        finger about its left pin when the left finger holds; otherwise back flat on its
+        face on the right finger about the right pin (the left one if that pin is no
+        longer a corner of the face)."""
+        turn, obj = self._pinned, self._obj
+        gaps = left_pad_gaps(obj, (turn.x, turn.y, turn.theta), turn.th_l, self._touch)
+        nearer = min(gaps, key=lambda g: abs(g[1]))[0]
+        if hold is True:
+            return self._settle_left(nearer)
+        v = obj.v_index[obj.face]
+        pin_b = turn.pins[1]
+        if pin_b not in (v, (v + 1) % obj.n):
+            return self._settle_left(nearer)
+        self._pinned = None
+        d = turn.b_local[0] - (0.0 if pin_b == v else obj.f["above_v"][obj.face])
+        self._lay(False, obj.face, d)
+        return self._solve_slide(hold_driver=True)
 
     def _accept_turn(self, turn: Linkage, left_drives: bool, angle: float) -> str | None:
         if self._corner:

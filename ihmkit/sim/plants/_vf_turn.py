@@ -14,7 +14,7 @@ import math
 from ihmkit.sim.plants._vf_contact import circle_meet
 from ihmkit.sim.plants._vf_held import HeldObject
 
-__all__ = ["Linkage", "repin", "start_linkage"]
+__all__ = ["Linkage", "left_pad_gaps", "pin_from_right", "repin", "start_linkage"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -50,7 +50,7 @@ class Linkage:
     __slots__ = (
         "cw", "body_a", "c", "body_ab", "la", "a_off", "lb", "b_off", "a_local", "b_local",
         "rel0", "end", "w", "progress", "p0", "th_l", "th_r", "x", "y", "theta",
-        "ax", "ay", "bx", "by", "th_start",
+        "ax", "ay", "bx", "by", "th_start", "pins",
     )  # fmt: skip
 
     def __init__(self, cw, body_a, body_b, a_local, b_local, rel0, end, palm_width, th_l, th_r):
@@ -68,6 +68,7 @@ class Linkage:
         self.th_l, self.th_r, self.th_start = th_l, th_r, th_l
         self.progress = self.p0 = 0.0
         self.x = self.y = self.theta = 0.0
+        self.pins: tuple[int, int] | None = None  # (A, B) corner indices, when known
 
     def solve(self, left_drives: bool, angle: float) -> str | None:
         """Place the linkage with the driving finger at ``angle``, rad, the other pin on
@@ -181,4 +182,76 @@ def repin(obj: HeldObject, turn: Linkage, left_drives: bool, angle: float) -> Li
     if new.solve(left_drives, angle) is not None:
         return turn
     new.p0, new.th_start = turn.p0, turn.th_start
+    if turn.pins is not None:
+        new.pins = (turn.pins[0], deepest)
     return new
+
+
+def pin_from_right(
+    obj: HeldObject, touch: int, d_touch: float, th_l, th_r, left_drives: bool, angle: float
+) -> Linkage | str | None:
+    """The linkage of {high, high} entered with the object flat on the RIGHT finger.
+
+    Both pads grip, so the object stays pinned where it touches: at the corner
+    ``touch`` on the left pad (``d_touch`` m along it) and on its face on the right
+    pad, about whichever corner of that face the motion tips it (the face's other
+    corner lifts off the pad; a corner that would sink into the pad rules that pivot
+    out). Placed at the fingers' present angles ``th_l``, ``th_r``, then with the
+    driving finger at ``angle``; ``progress`` counts the object's turn from here.
+
+    Returns the placed linkage; ``"apart"`` when the fingers are too far apart for
+    the object; None when it jams both ways (the driver is blocked).
+    """
+    n, w, fw = obj.n, obj.w, obj.fw
+    v = obj.v_index[obj.face]
+    theta0 = obj.pose(th_l, th_r)[2]
+    apart = False
+    for pin_b in (v, (v + 1) % n):
+        other = (v + 1) % n if pin_b == v else v
+        turn = Linkage(
+            True,
+            obj.verts[touch],
+            obj.verts[pin_b],
+            (d_touch, -fw),
+            obj.all_local[pin_b],
+            theta0 - th_l,
+            math.pi,
+            w,
+            th_l,
+            th_r,
+        )
+        if turn.solve(left_drives, th_l if left_drives else th_r) is not None:
+            continue
+        turn.p0 = turn.progress
+        turn.pins = (touch, pin_b)
+        out = turn.solve(left_drives, angle)
+        if out == "apart":
+            apart = True
+            continue
+        if out is not None or _right_gap(obj, turn, other) < -1e-9:
+            continue  # jams this way, or the face's other corner would sink into the pad
+        return turn
+    return "apart" if apart else None
+
+
+def _right_gap(obj: HeldObject, turn: Linkage, i: int) -> float:
+    """How far corner ``i`` lies outside the right pad, m."""
+    c, s = math.cos(turn.theta), math.sin(turn.theta)
+    vx, vy = obj.verts[i]
+    px, py = turn.x + c * vx - s * vy - obj.w, turn.y + s * vx + c * vy
+    return -px * math.sin(turn.th_r) + py * math.cos(turn.th_r) - obj.fw
+
+
+def left_pad_gaps(obj: HeldObject, pose, th_l: float, pin: int) -> list[tuple[int, float]]:
+    """The corners beside ``pin`` (the one pinned on the left pad) and how far each
+    lies outside the left pad, m (negative inside it, as the lab's contact model may
+    leave a corner), for the object at ``pose`` = ``(x, y, theta)`` in the hand frame."""
+    x, y, theta = pose
+    c, s = math.cos(theta), math.sin(theta)
+    cl, sl = math.cos(th_l), math.sin(th_l)
+    out = []
+    for i in ((pin - 1) % obj.n, (pin + 1) % obj.n):
+        vx, vy = obj.verts[i]
+        px, py = x + c * vx - s * vy, y + s * vx + c * vy
+        out.append((i, px * sl - py * cl - obj.fw))
+    return out

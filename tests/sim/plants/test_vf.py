@@ -798,3 +798,88 @@ def test_geometry_error_is_the_true_grasp():
     np.testing.assert_allclose(plant.finger_angles, true.finger_angles(plant.state), atol=1e-12)
     off = hand.true_pose.distance_to(SQUARE.pose(target))
     assert 1e-3 < off < 1e-2
+
+
+def _corners_in_finger_frames(plant):
+    """The true object's corners in the left and the right finger's frame, m."""
+    g, pose = plant.grasp, plant.object_pose
+    w = g.hand.palm_width
+    tl, tr = plant.finger_angles
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    v = g.polygon.vertices @ np.array([[c, s], [-s, c]]) + [pose.x, pose.y]
+    left = v @ np.array([[math.cos(tl), -math.sin(tl)], [math.sin(tl), math.cos(tl)]])
+    right = (v - [w, 0.0]) @ np.array([[math.cos(tr), -math.sin(tr)], [math.sin(tr), math.cos(tr)]])
+    return left, right
+
+
+def _turn_from_a_slide_on_the_left(imp, start=START):
+    """Flat on the right finger after a slide on the left one, then {high, high} as the
+    controller enters it: both fingers held, the left surface raised, the left finger
+    position-controlled and the right one pushing."""
+    hand = _slide_hand(start=start, flat_on=Finger.RIGHT, imp=imp)
+    _drive(hand, "right", hand.plant.finger_angles[1] + 0.01, 0.3)
+    bus = hand.bus
+    here = bus.read_positions()
+    bus.set_operating_mode("left", OperatingMode.POSITION)
+    bus.write_goal_positions({"left": here["left"]})
+    bus.set_operating_mode("right", OperatingMode.CURRENT)
+    bus.write_goal_currents({"right": 0.48})
+    hand.friction_board.set_friction(Finger.LEFT, Friction.HIGH)
+    return hand, here["left"]
+
+
+@pytest.mark.parametrize("corner", [False, True], ids=["lab-contact", "physical-contact"])
+@pytest.mark.parametrize("dtheta", [-0.01, 0.01], ids=["closing", "opening"])
+def test_high_high_after_a_slide_on_the_left_pins_the_object_at_both_contacts(corner, dtheta):
+    """The plant bug the controller had to re-seat around: entering {high, high} with
+    the object flat on the right finger, the plant used to lay it flat on the left one
+    (moving the right contact to where the left one put it). Both pads grip, so it stays
+    where it is, and a driven left finger turns it about its two contacts until a face
+    lies flat on the left finger."""
+    imp = replace(NONE, corner_contact=corner)
+    # fingers 8 deg from parallel: the face on the left pad is furthest from lying flat
+    hand, left0 = _turn_from_a_slide_on_the_left(imp, FingerSpaceState(0.07, 0.07, 0))
+    plant = hand.plant
+    assert plant.flat_on is Finger.RIGHT
+    pose, angles = plant.object_pose, plant.finger_angles
+    left, right = _corners_in_finger_frames(plant)
+    fw = SQUARE.hand.pad_thickness
+    on_left = np.flatnonzero(np.abs(left[:, 1] + fw) < 1e-9)  # corners on the left pad
+    on_right = np.flatnonzero(np.abs(right[:, 1] - fw) < 1e-9)  # the face on the right pad
+    assert len(on_left) == 1 and len(on_right) == 2
+    hand.step(1.0)  # the surface has switched; nothing is driven
+    assert plant.object_pose.distance_to(pose) < 1e-12
+    assert plant.object_pose.theta == pytest.approx(pose.theta, abs=1e-12)
+    assert plant.finger_angles == pytest.approx(angles, abs=1e-12)
+    pinned = []
+    for k in range(1, 21):
+        _drive(hand, "left", left0 + dtheta * k / 20, 0.05)
+        if plant.flat_on is not Finger.RIGHT:
+            break  # a face lies flat on the left finger: the turn goes on from there
+        if corner:  # (the lab's contact leaves a corner inside the left pad)
+            assert min(_clearances(plant)) > -1e-9  # no corner inside a pad
+        now_left, now_right = _corners_in_finger_frames(plant)
+        # pinned at its left contact and one corner of its face on the right pad
+        np.testing.assert_allclose(now_left[on_left], left[on_left], atol=1e-9)
+        assert min(np.abs(now_right[on_right] - right[on_right]).max(axis=1)) < 1e-9
+        pinned.append(abs(plant.object_pose.theta - pose.theta))
+    assert len(pinned) >= 2 and max(pinned) > 1e-3  # it turned about them
+    assert abs(plant.finger_angles[0] - angles[0]) > 1e-3  # driven by the left finger
+
+
+def test_a_turn_entered_from_a_slide_on_the_left_goes_on_as_a_turn():
+    """Pinned at its contacts, then flat on the left finger, the object turns on
+    continuously: no jam, no jump, no corner inside a pad."""
+    hand, left0 = _turn_from_a_slide_on_the_left(replace(NONE, corner_contact=True))
+    plant = hand.plant
+    hand.step(1.0)
+    theta0, pose, held = plant.object_pose.theta, plant.object_pose, []
+    for k in range(1, 41):
+        _drive(hand, "left", left0 + 0.6 * k / 40, 0.05)
+        assert min(_clearances(plant)) > -1e-6
+        assert plant.object_pose.distance_to(pose) < 2e-3  # continuous motion
+        pose = plant.object_pose
+        held.append(plant.flat_on)
+    assert held[0] is Finger.RIGHT and held[-1] is Finger.LEFT
+    assert plant.lost is None and plant.turning is not None
+    assert abs(plant.object_pose.theta - theta0) > 0.3  # it turned on
