@@ -30,6 +30,8 @@ from ihmkit.state import Finger, FrictionMode, HandState, Pose2D
 
 __all__ = ["SimulatedHand"]
 
+_ON_GRASP_LOST = ("raise", "observe")
+
 _MODES = {
     (m.left, m.right): m
     for m in (FrictionMode.SLIDE_ON_RIGHT, FrictionMode.SLIDE_ON_LEFT, FrictionMode.ROTATE)
@@ -69,6 +71,17 @@ class SimulatedHand:
     pose_latency : float
         Camera latency, s: a frame captured at ``t`` reaches the pose source at
         ``t + pose_latency``, stamped with its capture time ``t`` (0: at once).
+    on_grasp_lost : {"raise", "observe"}
+        What the hand does when the plant loses the object (its ``step`` raises
+        :class:`~ihmkit.errors.GraspLostError`). Either way the loss is kept in
+        :attr:`lost`, the plant is no longer stepped, the camera captures no more
+        frames (the object fell out of its view; frames already in flight still
+        arrive) and the fingers move freely (nothing imposes their motion). With
+        ``"raise"`` (the default) the error is also raised from the clock advance in
+        which it happened - out of a controller's own ``sleep`` - so a runner learns
+        of it at once; with ``"observe"`` nothing is raised, as on a real hand, and a
+        controller must notice the loss from what it measures (no camera pose, a
+        finger swinging freely or at its limit).
     """
 
     def __init__(
@@ -83,6 +96,7 @@ class SimulatedHand:
         max_substep: float = 0.002,
         pose_period: float | None = 1.0 / 30.0,
         pose_latency: float = 0.0,
+        on_grasp_lost: str = "raise",
     ) -> None:
         if bus is not None and not isinstance(bus, FakeServoBus):
             raise ConfigurationError(f"bus must be a FakeServoBus or None, got {bus!r}")
@@ -112,12 +126,18 @@ class SimulatedHand:
             None if pose_period is None else check_scalar("pose_period", pose_period, positive=True)
         )
         self.pose_latency = check_scalar("pose_latency", pose_latency, nonnegative=True)
+        if on_grasp_lost not in _ON_GRASP_LOST:
+            raise ConfigurationError(
+                f"on_grasp_lost must be one of {_ON_GRASP_LOST}, got {on_grasp_lost!r}"
+            )
+        self.on_grasp_lost = on_grasp_lost
         self._in_flight: deque[tuple[float, Pose2D, float]] = deque()
         self.lost: GraspLostError | None = None
-        """The plant's :class:`~ihmkit.errors.GraspLostError` once it lost the object:
-        raised from the clock advance in which it happened; later advances run the
-        devices without the plant (and the camera sees nothing), so that a controller
-        can still stop the hand safely."""
+        """The plant's :class:`~ihmkit.errors.GraspLostError` once it lost the object
+        (None while it holds): raised from the clock advance in which it happened
+        unless ``on_grasp_lost="observe"``; later advances run the devices without the
+        plant (and the camera sees nothing), so that a controller can still stop the
+        hand safely."""
         self._events: list[_Event] = []
         self._order = itertools.count()
         self._next_frame = self.clock()
@@ -160,7 +180,8 @@ class SimulatedHand:
                     self._step_plant(h, t)
                 except GraspLostError as err:  # the object is gone; the devices go on
                     self.lost = err
-                    failed = failed or err
+                    if self.on_grasp_lost == "raise":
+                        failed = failed or err
             self._frame(t)
             while self._events and self._events[0].time <= t:
                 try:

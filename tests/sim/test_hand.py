@@ -9,7 +9,12 @@ import time
 import numpy as np
 import pytest
 
-from ihmkit.errors import ConfigurationError, DisconnectedError, StaleFeedbackError
+from ihmkit.errors import (
+    ConfigurationError,
+    DisconnectedError,
+    GraspLostError,
+    StaleFeedbackError,
+)
 from ihmkit.hw.fakes import FakeFrictionBoard, FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.hw.interfaces import FrictionBoard, OperatingMode, PoseSource, ServoBus
 from ihmkit.sim import (
@@ -298,3 +303,63 @@ def test_the_old_hw_sim_path_is_an_alias_of_ihmkit_sim():
     for name in ("SimClock", "ActuatorState", "Plant", "RigidObjectPlant", "SimulatedHand"):
         assert getattr(old, name) is getattr(new, name)
     assert hw.SimulatedHand is new.SimulatedHand and hw.SimClock is new.SimClock
+
+
+class _DroppingPlant:
+    """Holds the right finger where it is (an object in the way) until ``drop_at`` s,
+    then loses the object: its step raises GraspLostError, as the VF plant's does."""
+
+    def __init__(self, drop_at: float) -> None:
+        self.drop_at, self.steps = drop_at, 0
+        self.object_pose = Pose2D(0.02, 0.08, 0.0)
+
+    def step(self, dt, actuators):
+        if actuators.time > self.drop_at:
+            raise GraspLostError(f"dropped at t={actuators.time:.3f} s")
+        self.steps += 1
+        return ImposedMotion({"right": math.radians(70.0)}, {"right": 0.0})
+
+
+def _pushing_hand(on_grasp_lost=None):
+    options = {} if on_grasp_lost is None else {"on_grasp_lost": on_grasp_lost}
+    hand = SimulatedHand.vf_hand(_DroppingPlant(0.5), pose_latency=0.05, **options)
+    bus = hand.bus
+    bus.set_operating_mode("right", OperatingMode.CURRENT)
+    bus.write_goal_currents({"right": 0.48})  # pushes towards the object
+    bus.set_torque(True)
+    return hand
+
+
+def test_a_lost_grasp_raises_from_the_clock_advance_by_default():
+    hand = _pushing_hand()
+    hand.step(0.4)
+    assert hand.lost is None
+    with pytest.raises(GraspLostError, match="dropped"):
+        hand.clock.sleep(0.2)  # out of a controller's own sleep
+    assert isinstance(hand.lost, GraspLostError)
+    steps = hand.plant.steps
+    hand.step(0.5)  # the devices go on, the plant is no longer stepped
+    assert hand.plant.steps == steps
+
+
+def test_observe_mode_records_the_loss_and_the_hand_shows_it_only_in_its_readings():
+    hand = _pushing_hand("observe")
+    held = hand.bus.read_positions()["right"]
+    hand.step(0.4)
+    assert hand.bus.read_positions()["right"] == pytest.approx(held)  # the object holds it
+    hand.clock.sleep(0.2)  # nothing raised
+    assert isinstance(hand.lost, GraspLostError) and "dropped" in str(hand.lost)
+    steps = hand.plant.steps
+    last = hand.pose_source.latest().stamp
+    assert last <= 0.5 + 1e-9  # frames in flight arrived; none captured after the loss
+    hand.step(1.0)
+    assert hand.plant.steps == steps  # the plant is no longer stepped
+    assert hand.pose_source.latest(max_age=None).stamp == last
+    with pytest.raises(StaleFeedbackError):
+        hand.pose_source.latest(max_age=0.25)  # the camera no longer sees the object
+    assert hand.bus.read_positions()["right"] > held + 0.1  # the finger swings freely
+
+
+def test_on_grasp_lost_is_validated():
+    with pytest.raises(ConfigurationError, match="on_grasp_lost"):
+        SimulatedHand.vf_hand(on_grasp_lost="ignore")
