@@ -52,6 +52,7 @@ def _run(args) -> int:
         seed=args.seed,
         timeout=args.timeout,
         keep_trajectory=bool(args.plot),
+        options={"reseat_before_turn": True} if args.reseat else None,
     )
     executor = local_executor(args.jobs)
     try:
@@ -175,6 +176,12 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--timeout", type=float, default=120.0, help="per run, s (default 120)")
+    p.add_argument(
+        "--reseat",
+        action="store_true",
+        help="re-seat the object on the left finger through {high, low} before a turn "
+        "entered from a slide on the left finger (off by default)",
+    )
     p.add_argument("--json", metavar="FILE", help="write runs and summary as JSON ('-': stdout)")
     p.add_argument("--plot", metavar="DIR", help="write a Fig. 4-style plot per goal to DIR")
     p.set_defaults(handler=_run)

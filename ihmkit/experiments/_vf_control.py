@@ -92,6 +92,15 @@ class VFControlOptions:
     land_tolerance : float
         A rotation has finished when the camera sees the next face within this of
         flat on the left finger, rad.
+    reseat_before_turn : bool
+        Going from a slide on the left finger (object flat on the right one) into a
+        turn, first re-seat the object flat on the left finger through {high, low}
+        (the hand I/O of :func:`run_vf_episode`; one more switching action, about
+        0.5 s). Off by default: in {high, high} the object stays pinned at its two
+        contacts and turns from where it is. On where the turn should start exactly as
+        the model's rotation does (flat on the left finger, the start of
+        :func:`~ihmkit.kinematics.rotate`), e.g. a hand whose left pad grips a corner
+        poorly.
     """
 
     gain: float = 0.5
@@ -113,6 +122,7 @@ class VFControlOptions:
     lost_margin: float = 0.015
     turn_timeout: float = 15.0
     land_tolerance: float = math.radians(1.5)
+    reseat_before_turn: bool = False
 
     def __post_init__(self) -> None:
         for name in (

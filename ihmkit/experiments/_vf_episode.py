@@ -284,6 +284,7 @@ def run_vf_episode(
         right=right,
         push_current=push_current,
         max_pose_age=max_pose_age,
+        reseat_before_turn=opts.reseat_before_turn,
     )
     dt = 1.0 / rate_hz
     traj: list[tuple[float, float, float, float]] = []

@@ -84,7 +84,9 @@ class VFHandIO:
         Going from a slide on the left finger (object flat on the right one) into a
         turn, pass through {high, low} first so the object lies flat on the left finger
         when the turn starts, as the kinematics' rotation assumes (costs one surface
-        move, about 0.5 s, and one more switching action).
+        move, about 0.5 s, and one more switching action). Off by default: in
+        {high, high} both pads grip, so the object turns about its two contacts from
+        where it lies (:class:`~ihmkit.sim.VFPlant` does the same).
     """
 
     def __init__(
@@ -97,7 +99,7 @@ class VFHandIO:
         right: str = "right",
         push_current: float = 0.48,
         max_pose_age: float = 0.25,
-        reseat_before_turn: bool = True,
+        reseat_before_turn: bool = False,
     ) -> None:
         for attr in ("bus", "friction_board", "pose_source", "clock"):
             if getattr(hand, attr, None) is None:

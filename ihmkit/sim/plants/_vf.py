@@ -72,6 +72,7 @@ _CURRENT = "current"  # OperatingMode.CURRENT.value: a finger that pushes, never
 _TWO_PI = 2.0 * math.pi
 _EPS = 1e-9
 _FLAT = 1e-4  # rad: a turn this close to the next face has laid the object flat on it
+_FLAT_GAP = 1e-4  # m: a face this close to a pad along its length lies flat on it
 _PAD_MARGIN = 0.002  # m: the pads reach this far beyond the contact range (the planner's)
 _SLIP_SCALE = 0.01  # m: slip_noise is the slip's standard deviation over this slide
 _TURN = "turn"
@@ -469,6 +470,10 @@ class VFPlant:
             gaps0 = left_pad_gaps(
                 self._obj, self._obj.pose(self._th_l, self._th_r), self._th_l, self._touch
             )
+            flat = [i for i, g in gaps0 if abs(g) <= _FLAT_GAP]
+            if flat:  # the face on the left pad lies flat on it already: turn from there
+                here = self._obj.pose(self._th_l, self._th_r)
+                return self._settle_left(flat[0], here, self._th_l), False
             turn = pin_from_right(
                 self._obj, self._touch, self._d_touch, self._th_l, self._th_r, left_drives, angle
             )
@@ -493,21 +498,23 @@ class VFPlant:
         ):
             g0 = self._gaps0[i]
             if gap <= 0.0 < g0 or g0 < 0.0 <= gap:  # a face lies flat on the left finger
-                return self._settle_left(i), False
+                return self._settle_left(i, (turn.x, turn.y, turn.theta), turn.th_l), False
         return None, False
 
-    def _settle_left(self, corner: int) -> str | None:
+    def _settle_left(self, corner: int, pose, th_l: float) -> str | None:
         """End a pinned phase: the face between the left pin and ``corner`` lies flat on
-        the left finger, the driving finger where it is, the other in contact."""
-        turn, obj = self._pinned, self._obj
+        the left finger (the object at ``pose`` = ``(x, y, theta)``, the left finger at
+        ``th_l``), the driving finger where it is, the other in contact."""
+        obj = self._obj
         self._pinned = None
         pin, n = self._touch, obj.n
         face = pin if corner == (pin + 1) % n else corner  # face k runs from P1 = k to P0
         p0 = (face + 1) % n
-        c, s = math.cos(turn.theta), math.sin(turn.theta)
+        x, y, theta = pose
+        c, s = math.cos(theta), math.sin(theta)
         vx, vy = obj.verts[p0]
-        px, py = turn.x + c * vx - s * vy, turn.y + s * vx + c * vy
-        d = px * math.cos(turn.th_l) + py * math.sin(turn.th_l)
+        px, py = x + c * vx - s * vy, y + s * vx + c * vy
+        d = px * math.cos(th_l) + py * math.sin(th_l)
         self._lay(True, face, d)
         return self._solve_slide(hold_driver=True)
 
@@ -519,12 +526,13 @@ class VFPlant:
         turn, obj = self._pinned, self._obj
         gaps = left_pad_gaps(obj, (turn.x, turn.y, turn.theta), turn.th_l, self._touch)
         nearer = min(gaps, key=lambda g: abs(g[1]))[0]
+        here = (turn.x, turn.y, turn.theta)
         if hold is True:
-            return self._settle_left(nearer)
+            return self._settle_left(nearer, here, turn.th_l)
         v = obj.v_index[obj.face]
         pin_b = turn.pins[1]
         if pin_b not in (v, (v + 1) % obj.n):
-            return self._settle_left(nearer)
+            return self._settle_left(nearer, here, turn.th_l)
         self._pinned = None
         d = turn.b_local[0] - (0.0 if pin_b == v else obj.f["above_v"][obj.face])
         self._lay(False, obj.face, d)
