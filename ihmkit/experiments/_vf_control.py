@@ -92,6 +92,13 @@ class VFControlOptions:
     land_tolerance : float
         A rotation has finished when the camera sees the next face within this of
         flat on the left finger, rad.
+    lost_wait : float
+        When the camera has no fresh pose, how long the runner holds the driven finger
+        and watches the pushing one to tell a lost grasp from a camera fault, s.
+    free_angle : float
+        A pushing finger that closes this far while the other is held (or comes this
+        close to the limit it closes towards) pushes against nothing: the grasp is
+        lost, rad.
     reseat_before_turn : bool
         Going from a slide on the left finger (object flat on the right one) into a
         turn, first re-seat the object flat on the left finger through {high, low}
@@ -122,6 +129,8 @@ class VFControlOptions:
     lost_margin: float = 0.015
     turn_timeout: float = 15.0
     land_tolerance: float = math.radians(1.5)
+    lost_wait: float = 0.2
+    free_angle: float = math.radians(1.0)
     reseat_before_turn: bool = False
 
     def __post_init__(self) -> None:
@@ -138,6 +147,8 @@ class VFControlOptions:
             "limit_margin",
             "turn_timeout",
             "land_tolerance",
+            "lost_wait",
+            "free_angle",
         ):
             object.__setattr__(self, name, check_scalar(name, getattr(self, name), positive=True))
         for name in ("hysteresis", "keep_distance", "turn_margin", "edge_margin"):

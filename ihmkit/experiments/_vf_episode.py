@@ -342,12 +342,27 @@ def run_vf_episode(
         info["plan"] = getattr(controller, "plan", None)
         t_start = float(clock())
 
+        def measure():
+            """A measurement; a lost grasp when the readings say so (no fresh camera
+            pose and a pushing finger closing on nothing, or that finger at its limit)."""
+            try:
+                m = io.measure()
+            except StaleFeedbackError as err:
+                found = io.diagnose_stale(err, sleep, opts.lost_wait, opts.free_angle)
+                if found is err:
+                    raise
+                raise found from err
+            why = io.lost_by_fingers(m, opts.free_angle)
+            if why is not None:
+                raise GraspLostError(why)
+            return m
+
         def tick(now: float) -> dict:
-            m = io.measure()
+            m = measure()
             cmd: Command = controller.step(m, io)
             if io.mode != cmd.mode:
                 io.set_mode(cmd.mode)
-                m = io.measure()  # the switch took time: feed the watchdog again
+                m = measure()  # the switch took time: feed the watchdog again
             if cmd.done is None:
                 if cmd.target is not None:
                     io.drive_towards(cmd.target, cmd.max_step)

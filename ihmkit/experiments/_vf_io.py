@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 
 from ihmkit._validation import check_scalar
-from ihmkit.errors import ConfigurationError
+from ihmkit.errors import ConfigurationError, GraspLostError, StaleFeedbackError
 from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.hw.safety import Watchdog
 from ihmkit.kinematics import VFHand
@@ -125,6 +125,7 @@ class VFHandIO:
         self.reseats = 0  # of which re-seats before a turn
         self.goal: float | None = None  # the driven finger's goal, rad
         self.last: Measurement | None = None
+        self._frame: tuple | None = None  # (new stamp, pushing finger, its angle then)
         self.reseat = bool(reseat_before_turn)
 
     # -- measuring ---------------------------------------------------------------------
@@ -141,7 +142,77 @@ class VFHandIO:
             float(positions[names[Finger.LEFT]]),
             float(positions[names[Finger.RIGHT]]),
         )
+        if self.mode is not None and (self._frame is None or self._frame[0] != self.last.stamp):
+            pusher = driver_of(self.mode).other
+            self._frame = (self.last.stamp, pusher, self.angle(pusher))
         return self.last
+
+    # -- a lost grasp, from the measurements alone --------------------------------------
+    def _closing(self, finger: Finger, angle: float) -> tuple[float, float]:
+        """``(limit, how far past it)``: the limit a finger closes towards (the left one
+        turns clockwise, to smaller angles; the right one to larger) and how far
+        ``angle`` lies beyond it, rad (negative: short of it)."""
+        lo, hi = self._limits(finger)
+        return (lo, lo - angle) if finger is Finger.LEFT else (hi, angle - hi)
+
+    def lost_by_fingers(self, m: Measurement, tolerance: float) -> str | None:
+        """Why the finger readings say the object has left the grasp, or None: the
+        finger pushing in current mode reads within ``tolerance`` rad of (or past) the
+        limit it closes towards, so nothing between the fingers stops it."""
+        if self.mode is None:
+            return None
+        pusher = driver_of(self.mode).other
+        angle = self.angle(pusher, m)
+        limit, past = self._closing(pusher, angle)
+        if past < -tolerance:
+            return None
+        return (
+            f"the {pusher.value} finger, pushing in current mode, reads "
+            f"{math.degrees(angle):.1f} deg, at its limit {math.degrees(limit):.1f} deg: "
+            "nothing between the fingers stops it, the object left the grasp"
+        )
+
+    def diagnose_stale(self, err: StaleFeedbackError, sleep, wait: float, free_angle: float):
+        """No fresh camera pose: tell a lost grasp from a camera fault by the fingers.
+
+        Holds the driven finger where it is and watches the finger pushing in current
+        mode for up to ``wait`` s: a held object stops it, so if it closes by more than
+        ``free_angle`` rad (or reaches its limit) nothing is between the fingers any
+        more. Returns the :class:`~ihmkit.errors.GraspLostError` that says so, or
+        ``err`` itself (a camera fault: the fingers still hold something).
+        """
+        if self.mode is None:
+            return err
+        driver = driver_of(self.mode)
+        pusher = driver.other
+        dn, pn = self.names[driver], self.names[pusher]
+        here = self.bus.read_positions([dn, pn])
+        self.goal = float(here[dn])
+        self.bus.write_goal_positions({dn: self.goal})
+        t0, start = float(self.clock()), float(here[pn])
+        sign = -1.0 if pusher is Finger.LEFT else 1.0
+        frame = self._frame if self._frame is not None and self._frame[1] is pusher else None
+        while True:
+            angle = float(self.bus.read_positions([pn])[pn])
+            closed = sign * (angle - start)
+            _, past = self._closing(pusher, angle)
+            if closed > free_angle or past >= -free_angle:
+                since = (
+                    ""
+                    if frame is None
+                    else f", {math.degrees(sign * (angle - frame[2])):.1f} deg since the "
+                    f"camera's last frame at {frame[0]:.2f} s"
+                )
+                return GraspLostError(
+                    f"no fresh camera pose ({err}) and the {pusher.value} finger, pushing in "
+                    f"current mode with the {driver.value} one held, closed "
+                    f"{math.degrees(closed):.1f} deg in {float(self.clock()) - t0:.2f} s"
+                    f"{since}, to {math.degrees(angle):.1f} deg: nothing holds it back, the "
+                    "object left the grasp"
+                )
+            if float(self.clock()) - t0 >= wait:
+                return err
+            sleep(0.01)
 
     def angle(self, finger: Finger, m: Measurement | None = None) -> float:
         m = m if m is not None else self.last

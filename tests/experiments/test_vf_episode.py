@@ -1,6 +1,7 @@
 """One VF episode through the hardware interfaces: the three methods, reasons, faults."""
 
 import math
+import re
 
 import pytest
 
@@ -143,6 +144,41 @@ def test_lost_grasp_is_a_reason(grasp, setup):
     assert result.reason == "lost_grasp" and "drops" in result.message
 
 
+def test_a_lost_grasp_is_measured_on_a_hand_that_does_not_raise(grasp, setup, tmp_path):
+    """On a real hand nothing raises: with ``on_grasp_lost="observe"`` the runner learns
+    of the loss from its readings alone (the camera loses the object, the pushing finger
+    closes on nothing). The true pads are 2 cm shorter than the model's, so a goal near
+    the model's edge slides the object off them."""
+    start, _ = setup
+    true = VFGrasp(VFHand(contact_range=(0.065, 0.11)), grasp.polygon)
+    goal = FingerSpaceState(start.d_left, 0.124, 0)  # inside the model's range (13 cm)
+    hand = vf_sim_hand(true, start, seed=1, on_grasp_lost="observe")
+    log = tmp_path / "lost.jsonl"
+    result = run_vf_episode(hand, grasp, goal, "servo", log=log)
+    assert isinstance(hand.lost, GraspLostError)  # the plant lost it ...
+    lost_at = float(re.search(r"t=([0-9.]+) s", str(hand.lost)).group(1))
+    assert result.reason == "lost_grasp"  # ... and the runner measured it
+    assert "no fresh camera pose" in result.message and "nothing holds it back" in result.message
+    # it ticked on after the loss until its readings told it, within a second
+    assert lost_at < result.trajectory[-1, 0] < lost_at + 1.0
+    records, events = _log_is_complete(log)
+    assert events.index("fault") < events.index("safe_state") < events.index("loop_end")
+    assert records[events.index("fault")]["error_type"] == "GraspLostError"
+    assert records[-1]["reason"] == "lost_grasp"
+    for name in ("left", "right"):  # the end policy holds both fingers where they are
+        state = hand.bus.true_state(name)
+        assert state["mode"] is OperatingMode.CURRENT_BASED_POSITION and state["torque"]
+
+
+def test_a_camera_fault_is_not_a_lost_grasp_on_a_hand_that_does_not_raise(grasp, setup):
+    start, goals = setup
+    hand = vf_sim_hand(grasp, start, seed=3, on_grasp_lost="observe")
+    hand.at(2.0, hand.pose_source.go_stale)  # the object is held; the camera stops
+    result = run_vf_episode(hand, grasp, grasp.pose(goals["goal-2"], Finger.LEFT), "servo")
+    assert hand.lost is None
+    assert result.reason == "fault" and "StaleFeedbackError" in result.message
+
+
 def test_timeout_is_a_reason(grasp, setup):
     start, goals = setup
     hand = vf_sim_hand(grasp, start, seed=0)
@@ -181,3 +217,24 @@ def test_model_error_goal_pose_is_matched_to_the_model(grasp, setup):
     goal = grasp.pose(goals["goal-1"], Finger.LEFT)
     result = run_vf_episode(vf_sim_hand(grasp, start, seed=4), model, goal, "servo")
     assert result.reached and result.error_m <= 0.003 + 1e-12
+
+
+def test_a_pushing_finger_at_its_limit_means_a_lost_grasp(grasp, setup):
+    from ihmkit.experiments._vf_io import Measurement, VFHandIO
+    from ihmkit.hw.safety import Watchdog
+    from ihmkit.state import FrictionMode, Pose2D
+
+    start, _ = setup
+    hand = vf_sim_hand(grasp, start, seed=0)
+    io = VFHandIO(hand, grasp.hand, Watchdog(0.5, clock=hand.clock))
+    io.set_mode(FrictionMode.SLIDE_ON_RIGHT)  # the left finger holds, the right one pushes
+    lo, hi = grasp.hand.theta_right_limits
+    tol = math.radians(1.0)
+
+    def at(theta_right, theta_left=1.5):
+        return Measurement(0.0, Pose2D(0.0, 0.1, 0.0), 0.0, theta_left, theta_right)
+
+    assert io.lost_by_fingers(at(1.6), tol) is None
+    assert io.lost_by_fingers(at(lo), tol) is None  # the right finger closes to larger angles
+    assert "right finger" in io.lost_by_fingers(at(hi - 0.5 * tol), tol)
+    assert io.lost_by_fingers(at(1.6, theta_left=0.0), tol) is None  # the driver may go there
