@@ -256,6 +256,18 @@ def run_vf_episode(
     VFEpisodeResult
         Always, with a ``reason``; only ``KeyboardInterrupt`` and programming errors
         propagate (after the end policy and the log).
+
+    Notes
+    -----
+    A lost grasp (``reason="lost_grasp"``) is found from the measurements, as on a real
+    hand, where nothing raises: the measured contacts more than ``lost_margin`` outside
+    the contact range; the finger pushing in current mode at the limit it closes
+    towards; or no fresh camera pose (older than ``max_pose_age``) while that finger,
+    the driven one held, closes by more than ``free_angle`` within ``lost_wait`` (a
+    held object would stop it). No fresh pose with the fingers still holding is a
+    camera ``fault``; the watchdog (twice ``max_pose_age``) is the backstop. A hand
+    that raises :class:`~ihmkit.errors.GraspLostError` from its clock (the default
+    :class:`~ihmkit.sim.SimulatedHand`) ends the run with that reason at once.
     """
     if method not in METHODS:
         raise ConfigurationError(f"method must be one of {METHODS}, got {method!r}")

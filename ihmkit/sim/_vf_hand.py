@@ -32,8 +32,10 @@ def vf_sim_hand(
     friction board switches in ``switch_delay`` and starts in the slide mode that holds
     the object on ``flat_on``; the camera sees the plant at ``camera_fps`` with
     ``camera_noise`` and ``camera_latency``. One ``seed`` seeds the plant, the servo bus
-    and the camera. ``kwargs`` go to :class:`SimulatedHand` (``max_substep``, or a
-    ``pose_period`` / ``pose_latency`` that overrides the imperfections').
+    and the camera. ``kwargs`` go to :class:`SimulatedHand` (``max_substep``, a
+    ``pose_period`` / ``pose_latency`` that overrides the imperfections', or
+    ``on_grasp_lost="observe"`` for a hand that, like a real one, raises nothing when
+    the object is lost).
 
     Parameters
     ----------

@@ -883,3 +883,19 @@ def test_a_turn_entered_from_a_slide_on_the_left_goes_on_as_a_turn():
     assert held[0] is Finger.RIGHT and held[-1] is Finger.LEFT
     assert plant.lost is None and plant.turning is not None
     assert abs(plant.object_pose.theta - theta0) > 0.3  # it turned on
+
+
+def test_high_high_with_parallel_fingers_turns_from_the_face_flat_on_both():
+    """Parallel fingers (a face flat on each pad): the object lies flat on the left one
+    too, so a turn in {high, high} goes on from there without a jump."""
+    start = FingerSpaceState(0.07, 0.10, 0)
+    tl, tr = SQUARE.finger_angles(start, Finger.RIGHT)
+    assert tl == pytest.approx(tr, abs=1e-9)
+    hand, left0 = _turn_from_a_slide_on_the_left(replace(NONE, corner_contact=True), start)
+    plant = hand.plant
+    hand.step(1.0)
+    pose = plant.object_pose
+    _drive(hand, "left", left0 + 0.004, 0.1)
+    assert plant.flat_on is Finger.LEFT and plant.turning is not None
+    assert plant.object_pose.distance_to(pose) < 1e-3
+    assert min(_clearances(plant)) > -1e-9
