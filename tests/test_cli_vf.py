@@ -42,6 +42,23 @@ def test_experiment_vf_prints_tables_and_writes_json(tmp_path, capsys):
     assert "summary_correct_model" in data
 
 
+def test_experiment_vf_reseats_before_turns_only_when_asked(capsys):
+    """Off by default (the plant turns the object about its two contacts); --reseat
+    passes through {high, low} before a turn entered from a slide on the left finger."""
+    reseats = {}
+    for flag in ("", " --reseat"):
+        rc = main(
+            f"experiment vf --objects square:0.025 --methods planner --goals goal-2{flag} "
+            "--json -".split()
+        )
+        assert rc == 0
+        (run,) = json.loads(capsys.readouterr().out)["runs"]
+        reseats[flag] = (run["reseats"], run["switches"], run["plan_switches"])
+    assert reseats[""][0] == 0 and reseats[""][1] == reseats[""][2]
+    n, switches, planned = reseats[" --reseat"]
+    assert n >= 1 and switches == planned + n
+
+
 def test_experiment_vf_rejects_bad_options(capsys):
     assert main("experiment vf --methods teleop".split()) == 1
     assert "--methods" in capsys.readouterr().err
