@@ -15,7 +15,15 @@ The object is a rigid polygon between two fingers (VF paper, Sec. 2 and Fig. 2):
   snaps to the kinematics' end state (:func:`~ihmkit.kinematics.rotate`, both fingers
   at its closure, about a degree of finger angle); under the physical one the face lies
   flat at its pinned corner and the corner that touches the right pad stays pinned
-  through the turn (another one reaching the pad takes over).
+  through the turn (another one reaching the pad takes over);
+* {high, high} entered with the object flat on the RIGHT finger (straight from a slide
+  on the left one): both pads grip, so nothing moves until a finger drives; then the
+  object turns pinned at its two present contacts - the corner on the left pad and
+  the corner of its face on the right pad that the motion tips it about
+  (:func:`~ihmkit.sim.plants._vf_turn.pin_from_right`) - until a face lies flat on
+  the left finger (a face within 0.1 mm of flat counts as flat at once), and the turn
+  goes on from there as above. A slide mode before then settles it flat on the
+  holding finger about its pin there.
 
 Each substep one finger *drives* - a powered servo in a position (or velocity) mode,
 as the controller commands it - and the other, pushing in current mode (or unpowered),
