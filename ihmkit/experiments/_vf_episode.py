@@ -256,6 +256,18 @@ def run_vf_episode(
     VFEpisodeResult
         Always, with a ``reason``; only ``KeyboardInterrupt`` and programming errors
         propagate (after the end policy and the log).
+
+    Notes
+    -----
+    A lost grasp (``reason="lost_grasp"``) is found from the measurements, as on a real
+    hand, where nothing raises: the measured contacts more than ``lost_margin`` outside
+    the contact range; the finger pushing in current mode at the limit it closes
+    towards; or no fresh camera pose (older than ``max_pose_age``) while that finger,
+    the driven one held, closes by more than ``free_angle`` within ``lost_wait`` (a
+    held object would stop it). No fresh pose with the fingers still holding is a
+    camera ``fault``; the watchdog (twice ``max_pose_age``) is the backstop. A hand
+    that raises :class:`~ihmkit.errors.GraspLostError` from its clock (the default
+    :class:`~ihmkit.sim.SimulatedHand`) ends the run with that reason at once.
     """
     if method not in METHODS:
         raise ConfigurationError(f"method must be one of {METHODS}, got {method!r}")
@@ -284,6 +296,7 @@ def run_vf_episode(
         right=right,
         push_current=push_current,
         max_pose_age=max_pose_age,
+        reseat_before_turn=opts.reseat_before_turn,
     )
     dt = 1.0 / rate_hz
     traj: list[tuple[float, float, float, float]] = []
@@ -341,12 +354,27 @@ def run_vf_episode(
         info["plan"] = getattr(controller, "plan", None)
         t_start = float(clock())
 
+        def measure():
+            """A measurement; a lost grasp when the readings say so (no fresh camera
+            pose and a pushing finger closing on nothing, or that finger at its limit)."""
+            try:
+                m = io.measure()
+            except StaleFeedbackError as err:
+                found = io.diagnose_stale(err, sleep, opts.lost_wait, opts.free_angle)
+                if found is err:
+                    raise
+                raise found from err
+            why = io.lost_by_fingers(m, opts.free_angle)
+            if why is not None:
+                raise GraspLostError(why)
+            return m
+
         def tick(now: float) -> dict:
-            m = io.measure()
+            m = measure()
             cmd: Command = controller.step(m, io)
             if io.mode != cmd.mode:
                 io.set_mode(cmd.mode)
-                m = io.measure()  # the switch took time: feed the watchdog again
+                m = measure()  # the switch took time: feed the watchdog again
             if cmd.done is None:
                 if cmd.target is not None:
                     io.drive_towards(cmd.target, cmd.max_step)
