@@ -9,7 +9,7 @@ import numpy as np
 
 from ihmkit.errors import ConfigurationError
 
-__all__ = ["check_scalar", "check_array", "check_range"]
+__all__ = ["check_scalar", "check_int", "check_seed", "check_array", "check_range"]
 
 
 def check_scalar(
@@ -32,6 +32,37 @@ def check_scalar(
     if nonnegative and out < 0.0:
         raise error(f"{name} must be >= 0, got {out!r}")
     return out
+
+
+def check_int(
+    name: str,
+    value: Any,
+    *,
+    minimum: int | None = None,
+    error: type[Exception] = ConfigurationError,
+) -> int:
+    """Return ``value`` as an int (a bool is not one), at least ``minimum``, or raise."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise error(f"{name} must be an int, got {value!r}")
+    out = int(value)
+    if minimum is not None and out < minimum:
+        raise error(f"{name} must be an int >= {minimum}, got {out!r}")
+    return out
+
+
+def check_seed(name: str, value: Any, *, error: type[Exception] = ConfigurationError) -> Any:
+    """Return ``value`` unchanged if :func:`numpy.random.default_rng` takes it, else raise.
+
+    None, an int >= 0, a sequence of them, a ``SeedSequence``, ``BitGenerator`` or
+    ``Generator``.
+    """
+    try:
+        np.random.default_rng(value)
+    except (TypeError, ValueError) as err:
+        raise error(
+            f"{name} must be None, an int >= 0, a SeedSequence or a numpy Generator, got {value!r}"
+        ) from err
+    return value
 
 
 def check_array(

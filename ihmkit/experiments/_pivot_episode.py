@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from ihmkit._validation import check_scalar
+from ihmkit._validation import check_int, check_scalar
 from ihmkit.errors import (
     CommunicationError,
     ConfigurationError,
@@ -194,7 +194,7 @@ def run_pivot_episode(
     log : RunLog, optional
         Receives the loop's records (one per tick with the command).
     hold_tries : int
-        Attempts to re-send the last command when the run ends early.
+        Attempts to re-send the last command when the run ends early (>= 1).
     hold_on_arrival : bool
         Close to ``d_min`` once the estimated angle has reached the target (both
         controllers; :class:`~ihmkit.smc.SlidingModeParams`).
@@ -212,6 +212,7 @@ def run_pivot_episode(
     settle = check_scalar("settle", settle, nonnegative=True)
     max_pose_age = check_scalar("max_pose_age", max_pose_age, positive=True)
     overshoot_limit = check_scalar("overshoot_limit", overshoot_limit, positive=True)
+    hold_tries = check_int("hold_tries", hold_tries, minimum=1)
     period = 1.0 / rate_hz
     estimator = AngleVelocityEstimator(frame_period, angle_std, accel_std)
     if controller == "smc":
@@ -319,7 +320,7 @@ def _first_pose(source, clock, sleep, max_age: float, period: float):
 
 def _hold(gripper: GripperBoard, separation: float, tries: int) -> None:
     """Re-send the last safe command, ``tries`` times at most (a lost tool needs none)."""
-    for _ in range(max(1, tries)):
+    for _ in range(tries):
         with contextlib.suppress(CommunicationError, HardwareFault):
             gripper.command_separation(separation)
             return

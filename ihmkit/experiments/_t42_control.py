@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError, GraspLostError
 from ihmkit.servo import (
     AdaptiveCorrection,
@@ -90,14 +91,34 @@ class T42ControlOptions:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "projection", Projection(self.projection))
-        for name in ("gain", "rate_hz", "max_rate", "velocity_window", "max_jump_px"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value) or value <= 0.0:
-                raise ConfigurationError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("gain", "rate_hz", "max_rate", "velocity_window", "max_jump_px",
+                     "adapt_rate", "adapt_max_angle", "min_axis_distance"):  # fmt: skip
+            object.__setattr__(self, name, check_scalar(name, getattr(self, name), positive=True))
+        for name in ("adapt_min_error_px", "min_speed_px", "image_margin_px"):
+            value = check_scalar(name, getattr(self, name), nonnegative=True)
             object.__setattr__(self, name, value)
-        lo, hi = self.squeeze_band
+        object.__setattr__(
+            self, "symmetry_axis_x", check_scalar("symmetry_axis_x", self.symmetry_axis_x)
+        )
+        if self.adapt_rate > 1.0:
+            raise ConfigurationError(
+                f"adapt_rate is a fraction of each tick's mismatch: it must be in (0, 1], "
+                f"got {self.adapt_rate!r}"
+            )
+        if self.adapt_max_angle > math.pi:
+            raise ConfigurationError(
+                f"adapt_max_angle must be in (0, pi] rad, got {self.adapt_max_angle!r}"
+            )
+        try:
+            lo, hi = self.squeeze_band
+        except (TypeError, ValueError) as err:
+            raise ConfigurationError(
+                f"squeeze_band must be (lo, hi) rad, got {self.squeeze_band!r}"
+            ) from err
+        lo, hi = check_scalar("squeeze_band[0]", lo), check_scalar("squeeze_band[1]", hi)
         if not lo < 0.0 < hi:
             raise ConfigurationError(f"squeeze_band must straddle 0, got {self.squeeze_band!r}")
+        object.__setattr__(self, "squeeze_band", (lo, hi))
 
 
 @dataclass

@@ -12,10 +12,10 @@ stale feedback, a hardware fault, a timeout or at the end it holds the last goal
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
+from ihmkit._validation import check_range, check_scalar
 from ihmkit.errors import (
     CommunicationError,
     ConfigurationError,
@@ -32,18 +32,22 @@ from ihmkit.experiments._t42_results import (
     _segment,
     _travel,
 )
-from ihmkit.hw.interfaces import OperatingMode
+from ihmkit.hw.interfaces import OperatingMode, PoseSource, ServoBus
 from ihmkit.hw.loop import run_loop
 from ihmkit.hw.safety import EndPolicy, Watchdog, apply_end_policy
-from ihmkit.servo import PAPER_CAMERA, PinholeCamera, Projection
+from ihmkit.servo import PAPER_CAMERA, PinholeCamera, PMPGains, Projection
 
 __all__ = ["run_t42_episode"]
 
 _CONTROL_FIELDS = set(T42ControlOptions.__dataclass_fields__)
 
 
-def _stop_safely(bus, names, reason: str, open_positions, log, clock, sleep) -> None:
-    """Release on a lost grasp (open, then torque off), else hold the present goals."""
+def _stop_safely(bus, names, reason: str, open_positions, log, clock, sleep) -> str:
+    """Release on a lost grasp (open, then torque off), else hold the present goals.
+
+    Returns a note for the result's message when the hold failed and the servos were
+    released (torque off) instead, else ``""``; the run log records either end state.
+    """
     if reason == "grasp_lost":
         steps: list[dict] = []
         failed = apply_end_policy(bus, EndPolicy.PARK_THEN_RELEASE, park_positions=open_positions,
@@ -51,14 +55,115 @@ def _stop_safely(bus, names, reason: str, open_positions, log, clock, sleep) -> 
         if log is not None:
             log.event("safe_state", policy="park_then_release", reason=reason, steps=steps,
                       failed=sorted(failed))  # fmt: skip
-        return
+        return ""
     try:
         present = bus.read_positions(list(names))
         bus.write_goal_positions(present)
+    except Exception as err:  # noqa: BLE001 - the bus is failing: make the servos limp instead
+        error = f"{type(err).__name__}: {err}"
+        failed = apply_end_policy(bus, EndPolicy.TORQUE_OFF, clock=clock, sleep=sleep)
         if log is not None:
-            log.event("safe_state", policy="hold_position", reason=reason, positions=present)
-    except Exception:  # noqa: BLE001 - the bus is failing: make the servos limp instead
-        apply_end_policy(bus, EndPolicy.TORQUE_OFF, clock=clock, sleep=sleep)
+            log.event("safe_state", policy="torque_off", reason=reason,
+                      fallback_from="hold_position", error=error,
+                      failed=sorted(failed))  # fmt: skip
+        if failed:
+            return (f"holding the last goals failed ({error}); releasing the servos (torque "
+                    f"off) failed too for {sorted(failed)}")  # fmt: skip
+        return f"holding the last goals failed ({error}); the servos were released (torque off)"
+    if log is not None:
+        log.event("safe_state", policy="hold_position", reason=reason, positions=present)
+    return ""
+
+
+def _devices(hand):
+    """The hand's servo bus, pose source, clock and sleep, or a ConfigurationError."""
+    try:
+        bus, source, clock = hand.bus, hand.pose_source, hand.clock
+    except AttributeError as err:
+        raise ConfigurationError(
+            f"hand must have bus, pose_source, clock and sleep (or clock.sleep), got {hand!r}"
+        ) from err
+    if not isinstance(bus, ServoBus):
+        raise ConfigurationError(f"hand.bus must be a ServoBus, got {bus!r}")
+    if not isinstance(source, PoseSource):
+        raise ConfigurationError(f"hand.pose_source must be a PoseSource, got {source!r}")
+    if not callable(clock):
+        raise ConfigurationError(f"hand.clock must be a callable, got {clock!r}")
+    sleep = getattr(hand, "sleep", None)
+    if sleep is None:
+        sleep = getattr(clock, "sleep", None)
+    if not callable(sleep):
+        raise ConfigurationError(
+            "hand must have a sleep callable (or a clock with a sleep method, as a SimClock); "
+            "there is no wall-clock fallback: time.sleep would never advance a simulated clock"
+        )
+    return bus, source, clock, sleep
+
+
+def _options(options: dict, bus) -> dict:
+    """The runner's own options, validated (ConfigurationError naming the bad one)."""
+    names = options.get("names", ("left", "right"))
+    if isinstance(names, str):
+        raise ConfigurationError(f"names must be two servo names, got the string {names!r}")
+    try:
+        names = tuple(names)
+    except TypeError as err:
+        raise ConfigurationError(f"names must be two servo names, got {names!r}") from err
+    if len(names) != 2 or names[0] == names[1]:
+        raise ConfigurationError(f"names must be two different servo names, got {names!r}")
+    on_bus = tuple(bus.motor_names)
+    if any(n not in on_bus for n in names):
+        raise ConfigurationError(f"names {names!r} must be servos on the bus, which has {on_bus}")
+    out = {
+        "names": names,
+        "tolerance_px": check_scalar("tolerance_px", options.get("tolerance_px", 3.0),
+                                     positive=True),
+        "angle_tolerance": check_scalar("angle_tolerance",
+                                        options.get("angle_tolerance", math.radians(2.0)),
+                                        positive=True),
+        "hold_s": check_scalar("hold_s", options.get("hold_s", 1.0), nonnegative=True),
+        "timeout_s": check_scalar("timeout_s", options.get("timeout_s", 40.0), positive=True),
+        "max_pose_age": check_scalar("max_pose_age", options.get("max_pose_age", 0.25),
+                                     positive=True),
+        "acquire_s": check_scalar("acquire_s", options.get("acquire_s", 8.0), positive=True),
+        "open_by": check_scalar("open_by", options.get("open_by", 0.3), nonnegative=True),
+    }  # fmt: skip
+    gains = options.get("gains")
+    if gains is not None and not isinstance(gains, PMPGains):
+        raise ConfigurationError(f"gains must be PMPGains or None (probe them), got {gains!r}")
+    out["gains"] = gains
+    probe = options.get("probe", (0.2, 0.12))
+    try:
+        pmp1, pmp2 = probe
+    except (TypeError, ValueError) as err:
+        raise ConfigurationError(f"probe must be (pmp1, pmp2) in rad, got {probe!r}") from err
+    out["probe"] = (check_scalar("probe[0] (pmp1)", pmp1, positive=True),
+                    check_scalar("probe[1] (pmp2)", pmp2, positive=True))  # fmt: skip
+    limits = options.get("limits")
+    if limits:
+        try:
+            missing = [n for n in names if n not in limits]
+        except TypeError as err:
+            raise ConfigurationError(
+                f"limits must map each servo name to (lo, hi) rad, got {limits!r}"
+            ) from err
+        if missing:
+            raise ConfigurationError(
+                f"limits has no (lo, hi) for servo(s) {missing}; it must have one for each of "
+                f"{list(names)}"
+            )
+        checked = {}
+        for n in names:
+            try:
+                lo, hi = limits[n]
+            except (TypeError, ValueError) as err:
+                raise ConfigurationError(
+                    f"limits[{n!r}] must be (lo, hi) rad, got {limits[n]!r}"
+                ) from err
+            checked[n] = check_range(f"limits[{n!r}]", lo, hi)
+        limits = checked
+    out["limits"] = limits or None
+    return out
 
 
 def run_t42_episode(
@@ -76,8 +181,10 @@ def run_t42_episode(
     hand : object
         ``hand.bus`` (a ServoBus whose servos ``names`` pull the tendons of ``q_1`` and
         ``q_2``, position mode), ``hand.pose_source`` (the object's pose in the hand
-        frame), ``hand.clock`` and ``hand.sleep`` (a :class:`~ihmkit.sim.SimulatedHand`'s
-        sleep is its clock's).
+        frame), ``hand.clock`` and ``hand.sleep`` (or, without one, ``hand.clock.sleep``:
+        a :class:`~ihmkit.sim.SimulatedHand`'s sleep is its clock's). There is no
+        wall-clock fallback: a hand with neither raises
+        :class:`~ihmkit.errors.ConfigurationError`.
     set_points : sequence of (float, float), or TrackingReference
         Regulation: the set points in turn, each the projection's two features (``xy``:
         ``(u, v)`` px; ``x-theta``: ``(u px, alpha rad)``; ``y-theta``: ``(v px, alpha
@@ -102,6 +209,17 @@ def run_t42_episode(
     Returns
     -------
     T42EpisodeResult
+        If holding the last goals fails at the end, the servos are released (torque
+        off) instead; the run log's ``safe_state`` event and the result's ``message``
+        say so and give the error.
+
+    Raises
+    ------
+    ConfigurationError
+        A hand without its devices, or an option that is malformed or out of range
+        (``tolerance_px``, ``angle_tolerance``, ``timeout_s``, ``max_pose_age``,
+        ``acquire_s`` > 0; ``hold_s``, ``open_by`` >= 0; ``probe`` two values > 0;
+        ``limits`` a ``(lo, hi)`` with ``lo < hi`` for each of ``names``).
     """
     unknown = set(options) - _CONTROL_FIELDS - {
         "gains", "probe", "names", "limits", "tolerance_px", "angle_tolerance", "hold_s",
@@ -109,20 +227,20 @@ def run_t42_episode(
     }  # fmt: skip
     if unknown:
         raise ConfigurationError(f"unknown options {sorted(unknown)}")
+    bus, source, clock, sleep = _devices(hand)
     ctl_opts = T42ControlOptions(**{k: v for k, v in options.items() if k in _CONTROL_FIELDS})
-    bus, source, clock = hand.bus, hand.pose_source, hand.clock
-    sleep = getattr(hand, "sleep", None) or getattr(clock, "sleep", None) or time.sleep
     if camera is None:
         camera = getattr(source, "camera", None) or PAPER_CAMERA
     if not isinstance(camera, PinholeCamera):
         raise ConfigurationError(f"camera must be a PinholeCamera, got {camera!r}")
-    names = tuple(options.get("names", ("left", "right")))
-    tol = float(options.get("tolerance_px", 3.0))
-    angle_tol = float(options.get("angle_tolerance", math.radians(2.0)))
-    hold_s = float(options.get("hold_s", 1.0))
-    timeout = float(options.get("timeout_s", 40.0))
-    max_age = float(options.get("max_pose_age", 0.25))
-    acquire_s = float(options.get("acquire_s", 8.0))
+    opts = _options(options, bus)
+    names = opts["names"]
+    tol = opts["tolerance_px"]
+    angle_tol = opts["angle_tolerance"]
+    hold_s = opts["hold_s"]
+    timeout = opts["timeout_s"]
+    max_age = opts["max_pose_age"]
+    acquire_s = opts["acquire_s"]
     log = options.get("log")
     projection = ctl_opts.projection
     idx = list(projection.components)
@@ -133,11 +251,11 @@ def run_t42_episode(
             raise ConfigurationError("set_points must be finite pairs of the projection's features")
 
     start = bus.read_positions(list(names))
-    limits = options.get("limits") or {n: (start[n] - 1.0, start[n] + 1.0) for n in names}
-    open_by = float(options.get("open_by", 0.3))
+    limits = opts["limits"] or {n: (start[n] - 1.0, start[n] + 1.0) for n in names}
+    open_by = opts["open_by"]
     open_positions = {n: max(limits[n][0], start[n] - open_by) for n in names}
     t0 = clock()
-    gains = options.get("gains")
+    gains = opts["gains"]
     probe_time = 0.0
     reason, message = "reached_all", ""
     results: list[SetPointResult] = []
@@ -155,7 +273,7 @@ def run_t42_episode(
         bus.set_torque(True, list(names))
         _first_pose(source, clock, sleep, max_age)
         if gains is None:
-            pmp1, pmp2 = options.get("probe", (0.2, 0.12))
+            pmp1, pmp2 = opts["probe"]
             gains = probe_pmp_gains(bus, source, clock=clock, sleep=sleep, names=names,
                                     pmp1=pmp1, pmp2=pmp2, max_pose_age=max_age,
                                     symmetry_axis_x=ctl_opts.symmetry_axis_x)  # fmt: skip
@@ -260,7 +378,9 @@ def run_t42_episode(
     except BaseException:
         _stop_safely(bus, names, "interrupted", open_positions, log, clock, sleep)
         raise
-    _stop_safely(bus, names, reason, open_positions, log, clock, sleep)
+    note = _stop_safely(bus, names, reason, open_positions, log, clock, sleep)
+    if note:
+        message = f"{message}; {note}" if message else note
 
     times = np.array(traj_t)
     feats = np.array(traj_s).reshape(-1, 3)

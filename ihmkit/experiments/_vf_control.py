@@ -159,6 +159,11 @@ class VFControlOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ConfigurationError(f"{name} must be an int >= 0, got {v!r}")
+        for name in ("split", "reseat_before_turn"):
+            v = getattr(self, name)
+            if not isinstance(v, bool | np.bool_):
+                raise ConfigurationError(f"{name} must be a bool, got {v!r}")
+            object.__setattr__(self, name, bool(v))
 
 
 @dataclass(frozen=True, slots=True)

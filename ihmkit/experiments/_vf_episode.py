@@ -37,7 +37,7 @@ from ihmkit.experiments._vf_control import (
     VFControlOptions,
     snap_to_lattice,
 )
-from ihmkit.experiments._vf_io import VFHandIO, hand_sleep
+from ihmkit.experiments._vf_io import VFHandIO, check_vf_hand, hand_sleep
 from ihmkit.hw.loop import run_loop
 from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog
 from ihmkit.kinematics import VFGrasp
@@ -273,6 +273,11 @@ def run_vf_episode(
         raise ConfigurationError(f"method must be one of {METHODS}, got {method!r}")
     if not isinstance(model, VFGrasp):
         raise ConfigurationError(f"model must be a VFGrasp, got {model!r}")
+    check_vf_hand(hand)
+    if options is not None and not isinstance(options, VFControlOptions):
+        raise ConfigurationError(
+            f"options must be a VFControlOptions (single ones may be keywords), got {options!r}"
+        )
     opts = options if options is not None else VFControlOptions()
     if control:
         unknown = sorted(set(control) - {f.name for f in fields(VFControlOptions)})
@@ -284,6 +289,18 @@ def run_vf_episode(
     max_pose_age = check_scalar("max_pose_age", max_pose_age, positive=True)
     start_wait = check_scalar("start_wait", start_wait, nonnegative=True)
     settle = check_scalar("settle", settle, nonnegative=True)
+    epsilon = check_scalar("epsilon", epsilon)  # its range: the planner's (Eq. 6)
+    beta = check_scalar("beta", beta)  # its range: the planner's (Eq. 5)
+    plan_margin = check_scalar("plan_margin", plan_margin, nonnegative=True)
+    if hold_current is not None:
+        hold_current = check_scalar("hold_current", hold_current, nonnegative=True)
+    if not isinstance(log_ticks, bool):
+        raise ConfigurationError(f"log_ticks must be a bool, got {log_ticks!r}")
+    if planner is not None:
+        from ihmkit.search import VFPlanner
+
+        if not isinstance(planner, VFPlanner):
+            raise ConfigurationError(f"planner must be a VFPlanner or None, got {planner!r}")
     policy = EndPolicy(end_policy)
     clock, sleep = hand.clock, hand_sleep(hand)
     run_log, owned = _open_log(log)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError, GraspLostError, StaleFeedbackError
-from ihmkit.hw.interfaces import OperatingMode
+from ihmkit.hw.interfaces import FrictionBoard, OperatingMode, PoseSource, ServoBus
 from ihmkit.hw.safety import Watchdog
 from ihmkit.kinematics import VFHand
 from ihmkit.state import Finger, Friction, FrictionMode, Pose2D
@@ -46,9 +46,27 @@ class Measurement:
     theta_right: float
 
 
+def check_vf_hand(hand) -> None:
+    """Raise :class:`~ihmkit.errors.ConfigurationError` unless ``hand`` has the VF hand's
+    devices: ``bus`` (a ServoBus), ``friction_board`` (a FrictionBoard), ``pose_source``
+    (a PoseSource), a callable ``clock`` and a ``sleep`` (or ``clock.sleep``)."""
+    wanted = "bus, friction_board, pose_source, clock and sleep (or clock.sleep)"
+    for attr, kind in (("bus", ServoBus), ("friction_board", FrictionBoard),
+                       ("pose_source", PoseSource)):  # fmt: skip
+        device = getattr(hand, attr, None)
+        if device is None:
+            raise ConfigurationError(f"the hand needs a {attr!r} (it must have {wanted}), "
+                                     f"got {hand!r}")  # fmt: skip
+        if not isinstance(device, kind):
+            raise ConfigurationError(f"hand.{attr} must be a {kind.__name__}, got {device!r}")
+    if not callable(getattr(hand, "clock", None)):
+        raise ConfigurationError(f"the hand needs a callable 'clock' (it must have {wanted})")
+    hand_sleep(hand)
+
+
 def hand_sleep(hand):
     """The hand's ``sleep``; a hand without one may carry it on its clock (``SimClock``)."""
-    sleep = getattr(hand, "sleep", None) or getattr(hand.clock, "sleep", None)
+    sleep = getattr(hand, "sleep", None) or getattr(getattr(hand, "clock", None), "sleep", None)
     if not callable(sleep):
         raise ConfigurationError("the hand needs a 'sleep' (or a clock with a sleep method)")
     return sleep
@@ -101,10 +119,7 @@ class VFHandIO:
         max_pose_age: float = 0.25,
         reseat_before_turn: bool = False,
     ) -> None:
-        for attr in ("bus", "friction_board", "pose_source", "clock"):
-            if getattr(hand, attr, None) is None:
-                raise ConfigurationError(f"the hand needs a {attr!r} (bus, friction_board, ...)")
-        hand_sleep(hand)
+        check_vf_hand(hand)
         if left not in hand.bus.motor_names or right not in hand.bus.motor_names:
             raise ConfigurationError(
                 f"servos {left!r} and {right!r} must be on the bus, which has "

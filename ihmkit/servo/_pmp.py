@@ -50,6 +50,13 @@ class Projection(enum.Enum):
     X_THETA = "x-theta"  # Eq. (13), case 2
     Y_THETA = "y-theta"  # Eq. (14), case 3
 
+    @classmethod
+    def _missing_(cls, value):
+        # Enum re-raises a ValueError from here as is: a typed error naming the choices
+        raise ConfigurationError(
+            f"projection must be one of {[p.value for p in cls]} (or a Projection), got {value!r}"
+        )
+
     @property
     def components(self) -> tuple[int, int]:
         """Indices into ``(x, y, theta)`` of the two controlled components."""

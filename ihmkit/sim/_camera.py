@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import deque
 
-from ihmkit._validation import check_scalar
+from ihmkit._validation import check_scalar, check_seed
 from ihmkit.errors import ConfigurationError
 from ihmkit.hw.fakes import FakePoseSource
 from ihmkit.hw.interfaces import StampedPose
@@ -37,6 +37,8 @@ class LatentPoseSource(FakePoseSource):
     """
 
     def __init__(self, clock, *, latency: float = 0.0, stamp: str = "arrival", **kwargs) -> None:
+        if "seed" in kwargs:
+            kwargs["seed"] = check_seed("seed", kwargs["seed"])
         super().__init__(clock, **kwargs)
         self.latency = check_scalar("latency", latency, nonnegative=True)
         if stamp not in ("arrival", "exposure"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ihmkit._validation import check_scalar
+from ihmkit._validation import check_scalar, check_seed
 from ihmkit.errors import ConfigurationError
 from ihmkit.hw.fakes import FakeGripper
 from ihmkit.sim._camera import LatentPoseSource
@@ -50,10 +50,13 @@ def pivot_hand(
         (:class:`~ihmkit.sim.LatentPoseSource`).
     frame_rate : float
         Camera frames per second (30 in the paper).
+    seed : int, optional
+        Seeds the camera noise (anything :func:`numpy.random.default_rng` takes).
     """
     clock = clock if clock is not None else SimClock()
     rate = check_scalar("frame_rate", frame_rate, positive=True)
     noise = check_scalar("angle_noise", angle_noise, nonnegative=True)
+    seed = check_seed("seed", seed)
     if plant is None:
         plant = PivotPlant(paper_tool("tool1"), math.radians(45.0))
     if not isinstance(plant, Plant):

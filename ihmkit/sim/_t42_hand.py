@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ihmkit._validation import check_scalar
+from ihmkit._validation import check_int, check_scalar, check_seed
 from ihmkit.errors import ConfigurationError
 from ihmkit.hw.fakes import FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.hw.interfaces import OperatingMode
@@ -83,7 +83,7 @@ class T42Camera(FakePoseSource):
             raise ConfigurationError(f"latency_frames must be >= 0, got {latency_frames}")
         self.latency_frames = latency_frames
         self.visible = visible
-        self._noise_rng = np.random.default_rng(seed)
+        self._noise_rng = np.random.default_rng(check_seed("seed", seed))
         self._frames: deque[tuple[Pose2D, float]] = deque()
         self.frames_seen = 0
 
@@ -169,6 +169,8 @@ def t42_hand(
     model), ``hand.clock`` and ``hand.plant``.
     """
     clock = clock if clock is not None else SimClock()
+    if seed is not None:  # the camera is seeded with seed + 1: an int
+        seed = check_int("seed", seed, minimum=0)
     obj = t42_object(obj)
     q0 = t42_pinch_angle(obj, obj.squeeze if squeeze is None else squeeze)
     motors = [

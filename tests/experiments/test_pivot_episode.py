@@ -209,3 +209,24 @@ def test_halving_the_plant_step_leaves_the_closed_loop_tracking_unchanged():
         out.append(ep)
     assert out[0].rms_error == pytest.approx(out[1].rms_error, abs=math.radians(0.25))
     assert out[0].max_error == pytest.approx(out[1].max_error, abs=math.radians(0.5))
+
+
+@pytest.mark.parametrize("tries", [-5, 0, "x", 1.5, True, None])
+def test_hold_tries_must_be_a_positive_int(tries):
+    hand = pivot_hand()
+    before = hand.clock()
+    with pytest.raises(ConfigurationError, match=r"hold_tries must be an int"):
+        run_pivot_episode(hand, 0.0, hold_tries=tries)
+    assert hand.clock() == before  # refused before the first measurement
+
+
+@pytest.mark.parametrize("tries", [1, 3])
+def test_hold_tries_bounds_the_attempts_to_re_send_the_last_command(tries):
+    plant = PivotPlant(paper_tool("tool2"), math.radians(45.0))
+    hand = pivot_hand(plant, seed=2, separation=CONTACT - 0.006)
+
+    hand.at(2.0, lambda: hand.gripper.fail_next(5, on="write"))
+    ep = run_pivot_episode(hand, 0.0, hold_tries=tries)
+    assert ep.reason == "fault" and "CommTimeoutError" in ep.message
+    # the tick's command met the first fault; the hold then tried ``tries`` times
+    assert hand.gripper.faults.pending == 5 - 1 - tries

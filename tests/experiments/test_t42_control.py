@@ -3,11 +3,11 @@ import math
 import numpy as np
 import pytest
 
-from ihmkit.errors import GraspLostError
+from ihmkit.errors import ConfigurationError, GraspLostError
 from ihmkit.experiments import T42Controller, T42ControlOptions
 from ihmkit.hw.fakes import FakeMotor, FakePoseSource, FakeServoBus
 from ihmkit.hw.interfaces import OperatingMode
-from ihmkit.servo import PAPER_CAMERA, PMPGains
+from ihmkit.servo import PAPER_CAMERA, PMPGains, Projection
 from ihmkit.sim import SimClock
 
 GAINS = PMPGains(0.03, -0.05, -0.4, -15.0)
@@ -85,3 +85,47 @@ def test_adaptation_waits_for_motion_and_a_far_target():
     assert ctl.correction.updates > 10
     # image +v is hand -y: a motion turned clockwise in the image is turned back
     assert ctl.correction.angle > math.radians(5)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("projection", "bad", r"projection must be one of \['xy', 'x-theta', 'y-theta'\]"),
+        ("gain", "x", "gain must be a real number"),
+        ("gain", math.nan, "gain must be finite"),
+        ("adapt_rate", -0.1, "adapt_rate must be > 0"),
+        ("adapt_rate", math.nan, "adapt_rate must be finite"),
+        ("adapt_rate", 1.5, r"adapt_rate .* must be in \(0, 1\]"),
+        ("adapt_max_angle", -0.1, "adapt_max_angle must be > 0"),
+        ("adapt_max_angle", 4.0, r"adapt_max_angle must be in \(0, pi\]"),
+        ("adapt_min_error_px", -1.0, "adapt_min_error_px must be >= 0"),
+        ("adapt_min_error_px", math.nan, "adapt_min_error_px must be finite"),
+        ("min_speed_px", -1.0, "min_speed_px must be >= 0"),
+        ("image_margin_px", math.nan, "image_margin_px must be finite"),
+        ("image_margin_px", -2.0, "image_margin_px must be >= 0"),
+        ("min_axis_distance", 0.0, "min_axis_distance must be > 0"),
+        ("min_axis_distance", -0.003, "min_axis_distance must be > 0"),
+        ("symmetry_axis_x", math.nan, "symmetry_axis_x must be finite"),
+        ("symmetry_axis_x", "x", "symmetry_axis_x must be a real number"),
+        ("squeeze_band", (-0.3,), r"squeeze_band must be \(lo, hi\)"),
+        ("squeeze_band", (-0.3, math.nan), r"squeeze_band\[1\] must be finite"),
+    ],
+)
+def test_bad_options_are_configuration_errors_naming_the_field(field, value, match):
+    with pytest.raises(ConfigurationError, match=match):
+        T42ControlOptions(**{field: value})
+
+
+def test_valid_options_are_kept_and_converted():
+    o = T42ControlOptions(
+        projection="x-theta",
+        gain=1,
+        symmetry_axis_x=-0.01,
+        image_margin_px=0,
+        adapt_min_error_px=0,
+        squeeze_band=[-0.2, 0.3],
+    )
+    assert o.projection is Projection.X_THETA
+    assert o.gain == 1.0 and isinstance(o.gain, float)
+    assert o.symmetry_axis_x == -0.01 and o.image_margin_px == 0.0
+    assert o.squeeze_band == (-0.2, 0.3)

@@ -1,8 +1,10 @@
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from ihmkit.errors import CommTimeoutError, ConfigurationError
 from ihmkit.experiments import TrackingReference, run_t42_episode
 from ihmkit.hw.fakes import FakeMotor, FakeServoBus
 from ihmkit.hw.interfaces import OperatingMode
@@ -158,3 +160,101 @@ def test_probing_observes_k_theta_y_on_the_t42_plant():
         u, v, _ = start_px(hand)
         result = run_t42_episode(hand, [(u, v)], adaptive=False, timeout_s=2.0)
         assert result.gains.k_theta_y == pytest.approx(truth, rel=0.3)
+
+
+# ---- validation at the boundary ------------------------------------------------------
+
+
+def test_a_hand_without_its_devices_is_a_configuration_error():
+    with pytest.raises(ConfigurationError, match="hand must have bus, pose_source, clock"):
+        run_t42_episode(None, [(320, 240)])
+    hand = model_hand()
+    clock, sleep = hand.clock, hand.clock.sleep
+    with pytest.raises(ConfigurationError, match="hand.bus must be a ServoBus"):
+        bad_bus = SimpleNamespace(bus=object(), pose_source=hand.pose_source, clock=clock,
+                                  sleep=sleep)  # fmt: skip
+        run_t42_episode(bad_bus, [(320, 240)])
+    with pytest.raises(ConfigurationError, match="hand.pose_source must be a PoseSource"):
+        no_camera = SimpleNamespace(bus=hand.bus, pose_source=None, clock=clock, sleep=sleep)
+        run_t42_episode(no_camera, [(320, 240)])
+
+
+def test_no_wall_clock_fallback_for_a_hand_without_a_sleep():
+    hand = model_hand()
+    bare = SimpleNamespace(bus=hand.bus, pose_source=hand.pose_source, clock=lambda: 0.0)
+    with pytest.raises(ConfigurationError, match="no wall-clock fallback"):
+        run_t42_episode(bare, [(320, 240)], gains=TRUE)
+    # a clock that carries its sleep (a SimClock) is enough, and runs in simulated time
+    u0, v0, _ = start_px(hand)
+    on_clock = SimpleNamespace(bus=hand.bus, pose_source=hand.pose_source, clock=hand.clock)
+    result = run_t42_episode(on_clock, [(u0, v0)], gains=TRUE, hold_s=0.2, timeout_s=2.0)
+    assert result.reason == "reached_all"
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"hold_s": "abc"}, "hold_s must be a real number"),
+        ({"hold_s": -1.0}, "hold_s must be >= 0"),
+        ({"tolerance_px": math.nan}, "tolerance_px must be finite"),
+        ({"tolerance_px": 0.0}, "tolerance_px must be > 0"),
+        ({"angle_tolerance": -0.1}, "angle_tolerance must be > 0"),
+        ({"timeout_s": -1.0}, "timeout_s must be > 0"),
+        ({"max_pose_age": 0.0}, "max_pose_age must be > 0"),
+        ({"acquire_s": math.inf}, "acquire_s must be finite"),
+        ({"open_by": -0.1}, "open_by must be >= 0"),
+        ({"probe": (0.1,)}, r"probe must be \(pmp1, pmp2\)"),
+        ({"probe": 0.1}, r"probe must be \(pmp1, pmp2\)"),
+        ({"probe": (0.2, "x")}, r"probe\[1\] \(pmp2\) must be a real number"),
+        ({"probe": (0.0, 0.1)}, r"probe\[0\] \(pmp1\) must be > 0"),
+        ({"limits": {"left": (0.0, 1.0)}}, r"limits has no \(lo, hi\) for servo\(s\) \['right'\]"),
+        ({"limits": {"left": (0.0, 1.0), "right": (1.0, 0.0)}}, "lo < hi"),
+        ({"limits": {"left": (0.0, 1.0), "right": 3.0}}, r"limits\['right'\] must be \(lo, hi\)"),
+        ({"names": "lr"}, "names must be two servo names"),
+        ({"names": ("left", "left")}, "two different servo names"),
+        ({"names": ("left", "thumb")}, "must be servos on the bus"),
+        ({"gains": (0.03, -0.05, -0.4, -15.0)}, "gains must be PMPGains"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else next(iter(v)) if isinstance(v, dict) else None,
+)
+def test_bad_runner_options_are_configuration_errors_naming_the_option(options, match):
+    hand = model_hand()
+    before = hand.clock()
+    with pytest.raises(ConfigurationError, match=match):
+        run_t42_episode(hand, [(320, 240)], **options)
+    assert hand.clock() == before  # refused before anything moved or waited
+    assert not any(hand.bus.true_state(n)["torque"] for n in ("left", "right"))
+
+
+class _ReadsFailAfter:
+    """A ServoBus that stops answering reads after ``t`` s of the hand's clock."""
+
+    def __init__(self, bus, clock, t):
+        self._bus, self._clock, self._t = bus, clock, t
+
+    def read_positions(self, names=None):
+        if self._clock() > self._t:
+            raise CommTimeoutError("no status packet from servos 1, 2", ids=(1, 2), tries=3)
+        return self._bus.read_positions(names)
+
+    def __getattr__(self, name):
+        return getattr(self._bus, name)
+
+
+def test_a_failing_hold_falls_back_to_torque_off_and_says_so(tmp_path):
+    hand = model_hand()
+    u0, v0, _ = start_px(hand)
+    flaky = SimpleNamespace(bus=_ReadsFailAfter(hand.bus, hand.clock, hand.clock() + 0.5),
+                            pose_source=hand.pose_source, clock=hand.clock,
+                            sleep=hand.clock.sleep)  # fmt: skip
+    with RunLog(tmp_path / "run.jsonl", clock=hand.clock) as log:
+        # an unreachable set point: the run times out, and the final hold cannot read
+        result = run_t42_episode(flaky, [(u0 + 200, v0)], gains=TRUE, timeout_s=1.0, log=log)
+    assert result.reason == "timeout"
+    assert "holding the last goals failed (CommTimeoutError" in result.message
+    assert "released (torque off)" in result.message
+    assert not any(hand.bus.true_state(n)["torque"] for n in ("left", "right"))
+    safe = [r for r in read_run_log(tmp_path / "run.jsonl") if r["event"] == "safe_state"]
+    assert len(safe) == 1
+    assert safe[0]["policy"] == "torque_off" and safe[0]["fallback_from"] == "hold_position"
+    assert "no status packet" in safe[0]["error"] and safe[0]["failed"] == []

@@ -2,12 +2,15 @@
 
 import math
 import re
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
-from ihmkit.errors import GraspLostError
+from ihmkit.errors import ConfigurationError, GraspLostError
 from ihmkit.experiments import (
     REASONS,
+    VFControlOptions,
     run_vf_episode,
     standard_goals,
     standard_start,
@@ -238,3 +241,77 @@ def test_a_pushing_finger_at_its_limit_means_a_lost_grasp(grasp, setup):
     assert io.lost_by_fingers(at(lo), tol) is None  # the right finger closes to larger angles
     assert "right finger" in io.lost_by_fingers(at(hi - 0.5 * tol), tol)
     assert io.lost_by_fingers(at(1.6, theta_left=0.0), tol) is None  # the driver may go there
+
+
+# ---- validation at the boundary ------------------------------------------------------
+
+
+def _bare(hand, **drop_or_replace):
+    devices = {k: getattr(hand, k) for k in ("bus", "friction_board", "pose_source", "clock")}
+    devices["sleep"] = hand.clock.sleep
+    devices.update(drop_or_replace)
+    return SimpleNamespace(**{k: v for k, v in devices.items() if v is not None})
+
+
+def test_a_hand_without_its_devices_is_a_configuration_error(grasp, setup):
+    start, goals = setup
+    hand = vf_sim_hand(grasp, start, seed=1)
+    goal = grasp.pose(goals["goal-1"], Finger.LEFT)
+    before = hand.clock()
+    with pytest.raises(ConfigurationError, match="the hand needs a 'bus'"):
+        run_vf_episode(None, grasp, goal, "servo")
+    with pytest.raises(ConfigurationError, match="the hand needs a 'friction_board'"):
+        run_vf_episode(_bare(hand, friction_board=None), grasp, goal, "servo")
+    with pytest.raises(ConfigurationError, match="hand.pose_source must be a PoseSource"):
+        run_vf_episode(_bare(hand, pose_source=object()), grasp, goal, "servo")
+    with pytest.raises(ConfigurationError, match="callable 'clock'"):
+        run_vf_episode(_bare(hand, clock=None), grasp, goal, "servo")
+    no_sleep = _bare(hand, sleep=None, clock=lambda: 0.0)
+    with pytest.raises(ConfigurationError, match="needs a 'sleep'"):
+        run_vf_episode(no_sleep, grasp, goal, "servo")
+    assert hand.clock() == before
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"options": {"gain": 0.4}}, "options must be a VFControlOptions"),
+        ({"hold_current": -1.0}, "hold_current must be >= 0"),
+        ({"hold_current": "x"}, "hold_current must be a real number"),
+        ({"epsilon": "x"}, "epsilon must be a real number"),
+        ({"beta": math.nan}, "beta must be finite"),
+        ({"plan_margin": -0.001}, "plan_margin must be >= 0"),
+        ({"log_ticks": "no"}, "log_ticks must be a bool"),
+        ({"planner": object()}, "planner must be a VFPlanner"),
+        ({"gain": math.nan}, "gain must be finite"),
+        ({"split": "yes"}, "split must be a bool"),
+        ({"timeout": -1.0}, "timeout must be > 0"),
+        ({"end_policy": "drop"}, "end policy must be one of"),
+    ],
+    ids=lambda v: next(iter(v)) if isinstance(v, dict) else None,
+)
+def test_bad_arguments_are_refused_before_the_hand_moves(grasp, setup, tmp_path, kwargs, match):
+    start, goals = setup
+    hand = vf_sim_hand(grasp, start, seed=1)
+    goal = grasp.pose(goals["goal-1"], Finger.LEFT)
+    before = hand.clock()
+    with pytest.raises(ConfigurationError, match=match):
+        run_vf_episode(hand, grasp, goal, "hybrid", log=tmp_path / "run.jsonl", **kwargs)
+    assert hand.clock() == before  # nothing ran, nothing was waited for
+    assert not (tmp_path / "run.jsonl").exists()
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("split", "x", "split must be a bool"),
+        ("reseat_before_turn", 1, "reseat_before_turn must be a bool"),
+        ("hysteresis", math.nan, "hysteresis must be finite"),
+        ("tolerance", -0.003, "tolerance must be > 0"),
+        ("max_replans", 1.5, "max_replans must be an int >= 0"),
+    ],
+)
+def test_bad_control_options_name_the_field(field, value, match):
+    with pytest.raises(ConfigurationError, match=match):
+        VFControlOptions(**{field: value})
+    assert VFControlOptions(split=np.bool_(False)).split is False

@@ -113,3 +113,12 @@ def test_gains_are_validated():
         jacobian_xtheta(GAINS, 0.0)
     with pytest.raises(ValueError):
         Projection("xyz")
+
+
+@pytest.mark.parametrize("bad", ["bad", "XY", 2, None])
+def test_an_unknown_projection_is_a_configuration_error_naming_the_choices(bad):
+    with pytest.raises(ConfigurationError, match=r"projection must be one of \['xy'"):
+        Projection(bad)
+    with pytest.raises(ConfigurationError, match=r"projection must be one of .*got"):
+        pmp_jacobian(bad, GAINS, P)
+    assert Projection("y-theta") is Projection.Y_THETA  # the values still work

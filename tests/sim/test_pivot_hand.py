@@ -103,3 +103,24 @@ def test_pivot_hand_reports_a_drop_from_the_step():
     with pytest.raises(GraspLostError, match="slipped out"):
         hand.step(1.0)
     assert plant.dropped is not None
+
+
+@pytest.mark.parametrize("seed", ["x", 1.5, -1])
+def test_a_bad_seed_is_a_configuration_error(seed):
+    with pytest.raises(ConfigurationError, match="seed must be None, an int >= 0"):
+        pivot_hand(seed=seed)
+    with pytest.raises(ConfigurationError, match="seed must be None, an int >= 0"):
+        LatentPoseSource(SimClock(), latency=0.01, seed=seed)
+
+
+def test_a_seed_gives_the_same_camera_noise():
+    def angles(seed):
+        hand = pivot_hand(seed=seed)
+        out = []
+        for _ in range(5):
+            hand.step(1.0 / 30.0)
+            out.append(hand.pose_source.latest().pose.theta)
+        return out
+
+    assert angles(3) == angles(3)
+    assert angles(3) != angles(4)

@@ -92,3 +92,11 @@ def test_pinch_angle_gives_the_squeeze():
     with pytest.raises(ConfigurationError, match="no servo angle"):
         t42_pinch_angle("cylinder-2cm", 5.0)
     assert math.isfinite(q)
+
+
+@pytest.mark.parametrize("seed", ["x", 1.5, -1])
+def test_a_bad_seed_is_a_configuration_error(seed):
+    with pytest.raises(ConfigurationError, match="seed must be an int"):
+        t42_hand("cylinder-3cm", seed=seed)
+    with pytest.raises(ConfigurationError, match="seed must be None, an int >= 0"):
+        T42Camera(SimClock(), PAPER_CAMERA, seed=seed)
