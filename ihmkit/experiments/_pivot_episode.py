@@ -213,6 +213,8 @@ def run_pivot_episode(
     max_pose_age = check_scalar("max_pose_age", max_pose_age, positive=True)
     overshoot_limit = check_scalar("overshoot_limit", overshoot_limit, positive=True)
     hold_tries = check_int("hold_tries", hold_tries, minimum=1)
+    if not isinstance(hold_on_arrival, bool):
+        raise ConfigurationError(f"hold_on_arrival must be a bool, got {hold_on_arrival!r}")
     period = 1.0 / rate_hz
     estimator = AngleVelocityEstimator(frame_period, angle_std, accel_std)
     if controller == "smc":

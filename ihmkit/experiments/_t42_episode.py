@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ihmkit._validation import check_range, check_scalar
+from ihmkit._validation import check_array, check_range, check_scalar
 from ihmkit.errors import (
     CommunicationError,
     ConfigurationError,
@@ -246,9 +246,17 @@ def run_t42_episode(
     idx = list(projection.components)
     tracking = isinstance(set_points, TrackingReference)
     if not tracking:
-        targets = [tuple(float(c) for c in sp) for sp in set_points]
-        if not targets or any(len(t) != 2 or not all(map(math.isfinite, t)) for t in targets):
-            raise ConfigurationError("set_points must be finite pairs of the projection's features")
+        try:
+            arr = check_array("set_points", set_points, (None, 2))
+        except ConfigurationError as err:
+            raise ConfigurationError(
+                f"set_points must be finite pairs of the projection's features (or a "
+                f"TrackingReference): {err}"
+            ) from err
+        if len(arr) == 0:
+            raise ConfigurationError("set_points must be finite pairs of the projection's "
+                                     "features, got none")  # fmt: skip
+        targets = [(float(a), float(b)) for a, b in arr]
 
     start = bus.read_positions(list(names))
     limits = opts["limits"] or {n: (start[n] - 1.0, start[n] + 1.0) for n in names}

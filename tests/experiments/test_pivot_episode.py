@@ -220,6 +220,11 @@ def test_hold_tries_must_be_a_positive_int(tries):
     assert hand.clock() == before  # refused before the first measurement
 
 
+def test_hold_on_arrival_must_be_a_bool():
+    with pytest.raises(ConfigurationError, match="hold_on_arrival must be a bool"):
+        run_pivot_episode(pivot_hand(), 0.0, hold_on_arrival="x")
+
+
 @pytest.mark.parametrize("tries", [1, 3])
 def test_hold_tries_bounds_the_attempts_to_re_send_the_last_command(tries):
     plant = PivotPlant(paper_tool("tool2"), math.radians(45.0))

@@ -214,14 +214,21 @@ def test_no_wall_clock_fallback_for_a_hand_without_a_sleep():
         ({"names": ("left", "left")}, "two different servo names"),
         ({"names": ("left", "thumb")}, "must be servos on the bus"),
         ({"gains": (0.03, -0.05, -0.4, -15.0)}, "gains must be PMPGains"),
+        ({"set_points": 5}, "set_points must be finite pairs"),
+        ({"set_points": [5]}, "set_points must be finite pairs"),
+        ({"set_points": [("x", 1.0)]}, "set_points must be finite pairs"),
+        ({"set_points": [(1.0, 2.0), (3.0,)]}, "set_points must be finite pairs"),
+        ({"set_points": [(1.0, math.nan)]}, "set_points must be finite pairs"),
+        ({"set_points": []}, "set_points must be finite pairs"),
     ],
     ids=lambda v: v if isinstance(v, str) else next(iter(v)) if isinstance(v, dict) else None,
 )
 def test_bad_runner_options_are_configuration_errors_naming_the_option(options, match):
     hand = model_hand()
     before = hand.clock()
+    set_points = options.pop("set_points", [(320, 240)])
     with pytest.raises(ConfigurationError, match=match):
-        run_t42_episode(hand, [(320, 240)], **options)
+        run_t42_episode(hand, set_points, **options)
     assert hand.clock() == before  # refused before anything moved or waited
     assert not any(hand.bus.true_state(n)["torque"] for n in ("left", "right"))
 
