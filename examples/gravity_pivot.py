@@ -36,6 +36,7 @@ from ihmkit.errors import SetupError
 from ihmkit.experiments import DEFAULT_WINDOW, run_pivot_episode
 from ihmkit.hw.bundle import (
     HandDevices,
+    add_camera_arguments,
     aruco_camera_steps,
     board_step,
     first_pose_step,
@@ -101,11 +102,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     real = parser.add_argument_group("real hand (with --real)")
     real.add_argument("--real", action="store_true", help="run on the hardware below")
     real.add_argument("--board-port", help="the gripper board, e.g. /dev/ihmkit-gripper")
-    real.add_argument("--camera", help="camera index (0) or device/video path")
-    real.add_argument("--intrinsics", help="OpenCV camera calibration file")
-    real.add_argument("--camera-to-hand", help="JSON 4x4 camera-to-hand transform")
-    real.add_argument("--marker-size", type=float, default=0.03, help="m (default 0.03)")
-    real.add_argument("--marker-id", type=int, default=7)
+    add_camera_arguments(real, marker_size=0.03)
     args = parser.parse_args(argv)
     if args.real:
         missing = [o for o in ("board_port", "camera", "intrinsics") if not getattr(args, o)]

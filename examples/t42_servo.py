@@ -41,6 +41,7 @@ from ihmkit.hw.bundle import (
     DEVICE_KEYS,
     HandDevices,
     SetupStep,
+    add_camera_arguments,
     first_pose_step,
     open_devices,
     servo_bus_steps,
@@ -147,12 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         help="servo calibration file (ihmkit.hw.dynamixel.calibration, versioned JSON): "
         "offsets, directions and limits, instead of --direction and the default limits",
     )
-    real.add_argument("--camera", help="camera index (0) or device/video path")
-    real.add_argument("--intrinsics", help="OpenCV camera calibration file")
-    real.add_argument("--camera-to-hand", help="JSON 4x4 camera-to-hand transform")
+    add_camera_arguments(real, marker_size=0.015)
     real.add_argument("--camera-height", type=float, default=0.185, help="m, default 0.185")
-    real.add_argument("--marker-size", type=float, default=0.015, help="m, default 0.015")
-    real.add_argument("--marker-id", type=int, default=7, help="default %(default)s")
     args = parser.parse_args(argv)
     if not 1 <= args.set_points <= len(SET_POINTS_XY):
         parser.error(f"--set-points must be in 1..{len(SET_POINTS_XY)}")

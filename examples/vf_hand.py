@@ -42,6 +42,8 @@ from ihmkit.hw.bundle import (
     DEVICE_KEYS,
     HandDevices,
     SetupStep,
+    add_camera_arguments,
+    add_vf_servo_arguments,
     aruco_camera_steps,
     board_step,
     first_pose_step,
@@ -136,21 +138,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     real = parser.add_argument_group("real hand (with --real)")
     real.add_argument("--real", action="store_true", help="run on the hardware below")
-    real.add_argument("--servo-port", help="Dynamixel adapter, e.g. /dev/u2d2")
-    real.add_argument("--servo-baud", type=int, default=57600, help="default %(default)s")
-    real.add_argument("--left-id", type=int, default=20, help="default %(default)s")
-    real.add_argument("--right-id", type=int, default=21, help="default %(default)s")
-    real.add_argument("--current-limit", type=float, default=1.0, help="A, default %(default)s")
-    real.add_argument(
-        "--calibration",
-        help="servo calibration file (ihmkit.hw.dynamixel.calibration, versioned JSON)",
-    )
-    real.add_argument("--board-port", help="friction board, e.g. /dev/ihmkit-friction")
-    real.add_argument("--camera", help="camera index (0) or device/video path")
-    real.add_argument("--intrinsics", help="OpenCV camera calibration file (YAML/XML/JSON)")
-    real.add_argument("--marker-size", type=float, default=0.02, help="m, default %(default)s")
-    real.add_argument("--marker-id", type=int, default=7, help="default %(default)s")
-    real.add_argument("--camera-to-hand", help="JSON file with the 4x4 camera-to-hand transform")
+    add_vf_servo_arguments(real, current_limit=1.0)
+    add_camera_arguments(real, marker_size=0.02)
     args = parser.parse_args(argv)
     if args.real:
         missing = [

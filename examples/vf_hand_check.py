@@ -47,6 +47,8 @@ import time
 from ihmkit.errors import SetupError
 from ihmkit.hw.bundle import (
     HandDevices,
+    add_camera_arguments,
+    add_vf_servo_arguments,
     aruco_camera_steps,
     board_step,
     first_pose_step,
@@ -178,24 +180,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     real = parser.add_argument_group("real hand (with --real)")
     real.add_argument("--real", action="store_true", help="run on the hardware below")
-    real.add_argument("--servo-port", help="Dynamixel adapter, e.g. /dev/u2d2")
-    real.add_argument("--servo-baud", type=int, default=57600, help="default %(default)s")
-    real.add_argument("--left-id", type=int, default=20, help="default %(default)s")
-    real.add_argument("--right-id", type=int, default=21, help="default %(default)s")
-    real.add_argument("--current-limit", type=float, default=0.5, help="A, default %(default)s")
-    real.add_argument(
-        "--calibration",
-        help="servo calibration file (ihmkit.hw.dynamixel.calibration, versioned JSON)",
-    )
-    real.add_argument("--board-port", help="friction board, e.g. /dev/ihmkit-friction")
-    real.add_argument("--camera", help="camera index (0) or device/video path")
-    real.add_argument("--intrinsics", help="OpenCV camera calibration file (YAML/XML/JSON)")
-    real.add_argument("--marker-size", type=float, default=0.02, help="m, default %(default)s")
-    real.add_argument("--marker-id", type=int, default=7, help="default %(default)s")
-    real.add_argument(
-        "--camera-to-hand",
-        help="JSON file with the 4x4 camera-to-hand transform (default identity)",
-    )
+    add_vf_servo_arguments(real, current_limit=0.5)
+    add_camera_arguments(real, marker_size=0.02)
     args = parser.parse_args(argv)
     if args.max_speed <= 0 or not math.isfinite(args.max_speed):
         parser.error("--max-speed must be a positive number of rad/s")

@@ -22,7 +22,8 @@ A simulated hand (:mod:`ihmkit.sim`) has the same parts; :meth:`HandDevices.from
 takes them from it (:func:`simulated_hand_step` in a setup), so one script drives both.
 The usual steps are built from a script's options by :func:`servo_bus_steps` (with a
 calibration file), :func:`board_step`, :func:`aruco_camera_steps` (intrinsics file,
-camera-to-hand file, marker) and :func:`first_pose_step`. Example::
+camera-to-hand file, marker) and :func:`first_pose_step`; the options a script takes
+for them by :func:`add_camera_arguments` and :func:`add_vf_servo_arguments`. Example::
 
     import time
     from ihmkit.errors import SetupError
@@ -45,6 +46,7 @@ camera-to-hand file, marker) and :func:`first_pose_step`. Example::
         raise SystemExit(f"setup failed: {err}")   # one line: the step and its error
 """
 
+from ihmkit.hw._bundle_args import add_camera_arguments, add_vf_servo_arguments
 from ihmkit.hw._bundle_devices import (
     DEVICE_KEYS,
     FIRST_POSE_POLL,
@@ -62,6 +64,8 @@ from ihmkit.hw._bundle_steps import (
 )
 
 __all__ = [
+    "add_camera_arguments",
+    "add_vf_servo_arguments",
     "DEVICE_KEYS",
     "FIRST_POSE_POLL",
     "FIRST_POSE_TIMEOUT",

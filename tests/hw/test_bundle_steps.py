@@ -234,3 +234,23 @@ def test_the_first_pose_step_waits_on_the_clock_it_is_given():
     ]
     opened = open_devices(steps)
     assert opened["first_pose"].stamp == pytest.approx(0.2) and clock() == pytest.approx(0.2)
+
+
+def test_the_shared_options_parse_into_what_the_steps_take():
+    import argparse
+
+    from ihmkit.hw.bundle import add_camera_arguments, add_vf_servo_arguments
+
+    parser = argparse.ArgumentParser()
+    add_vf_servo_arguments(parser, current_limit=0.7)
+    add_camera_arguments(parser.add_argument_group("camera"), marker_size=0.015)
+    args = parser.parse_args(["--servo-port", "/dev/u2d2", "--camera", "0", "--marker-id", "3"])
+    assert (args.servo_port, args.servo_baud, args.left_id, args.right_id) == (
+        "/dev/u2d2",
+        57600,
+        20,
+        21,
+    )
+    assert args.current_limit == 0.7 and args.calibration is None and args.board_port is None
+    assert (args.camera, args.intrinsics, args.camera_to_hand) == ("0", None, None)
+    assert args.marker_size == 0.015 and args.marker_id == 3
