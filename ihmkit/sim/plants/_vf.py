@@ -507,8 +507,9 @@ class VFPlant:
             g0 = self._gaps0[i]
             if self._corner:  # the corner reaches the pad, or presses into it: it touches
                 landed = gap <= 0.0 and gap < g0
-            else:  # the lab's contact may start a corner inside the pad: it crosses out
-                landed = gap <= 0.0 < g0 or g0 < 0.0 <= gap
+            else:  # the lab's contact may start a corner inside the pad: it presses in
+                # further (the face lies flat at once, as above), or it crosses out
+                landed = (gap <= 0.0 and gap < g0) or g0 < 0.0 <= gap
             if landed:  # a face lies flat on the left finger
                 return self._settle_left(i, (turn.x, turn.y, turn.theta), turn.th_l), False
         return None, False

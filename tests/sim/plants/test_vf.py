@@ -863,6 +863,13 @@ def test_high_high_after_a_slide_on_the_left_pins_the_object_at_both_contacts(co
         np.testing.assert_allclose(now_left[on_left], left[on_left], atol=1e-9)
         assert min(np.abs(now_right[on_right] - right[on_right]).max(axis=1)) < 1e-9
         pinned.append(abs(plant.object_pose.theta - pose.theta))
+    if not corner and dtheta < 0.0:
+        # the lab's contact leaves the face on the left pad 8 deg into it; closing the
+        # left finger presses it in further, so it lies flat at once (it used to swing
+        # on through the pad)
+        assert pinned == [] and plant.flat_on is Finger.LEFT
+        assert plant.object_pose.distance_to(pose) < 3e-3
+        return
     assert len(pinned) >= 2 and max(pinned) > 1e-3  # it turned about them
     assert abs(plant.finger_angles[0] - angles[0]) > 1e-3  # driven by the left finger
 
@@ -899,3 +906,36 @@ def test_high_high_with_parallel_fingers_turns_from_the_face_flat_on_both():
     assert plant.flat_on is Finger.LEFT and plant.turning is not None
     assert plant.object_pose.distance_to(pose) < 1e-3
     assert min(_clearances(plant)) > -1e-9
+
+
+def test_lab_contact_pinned_turn_never_swings_a_corner_through_the_left_pad():
+    """The lab's contact leaves the face on the left pad tilted a fraction of a
+    millimetre into it (here the 2.5 cm square flat on the right, fingers 0.6 deg from
+    parallel). Closing the left finger in {high, high} turns that face further into the
+    pad: it lies flat there at once, as the physical contact has it. The plant used to
+    let the object swing a whole face length through the pad, lay the next face flat
+    and jump 35 mm and 180 deg (the perfect hand then turned the object the wrong way
+    in a planned clockwise turn)."""
+    grasp = VFGrasp(VFHand(), Polygon.square(0.025))
+    hand = vf_sim_hand(grasp, FingerSpaceState(0.078, 0.098, 0), imperfections=NONE,
+                       flat_on=Finger.RIGHT)  # fmt: skip
+    for finger in (Finger.RIGHT, Finger.LEFT):
+        hand.friction_board.set_friction(finger, Friction.HIGH)
+    bus, plant = hand.bus, hand.plant
+    bus.set_operating_mode("right", OperatingMode.CURRENT)
+    bus.write_goal_currents({"right": 0.48})
+    bus.set_torque(True)
+    hand.step(0.2)
+    left0 = plant.finger_angles[0]
+    assert min(_clearances(plant)) > -3e-4  # the lab's contact: a fraction of a mm inside
+    pose = plant.object_pose
+    for k in range(1, 191):
+        _drive(hand, "left", left0 - math.radians(0.2) * k, 0.02)
+        now = plant.object_pose
+        assert now.distance_to(pose) < 2e-3  # continuous motion
+        assert abs(math.remainder(now.theta - pose.theta, 2 * math.pi)) < 0.05
+        # no corner swings through a pad (the lab's closure itself leaves one up to
+        # about 3 mm inside, REFERENCE.md section 1)
+        assert min(_clearances(plant)) > -4e-3
+        pose = now
+    assert plant.lost is None
