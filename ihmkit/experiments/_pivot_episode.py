@@ -149,6 +149,7 @@ def run_pivot_episode(
     log: RunLog | None = None,
     hold_tries: int = 3,
     hold_on_arrival: bool = True,
+    stale_is_loss: bool = False,
 ) -> PivotEpisode:
     """Turn the pinched tool to ``target`` along the paper's reference, and measure it.
 
@@ -198,6 +199,12 @@ def run_pivot_episode(
     hold_on_arrival : bool
         Close to ``d_min`` once the estimated angle has reached the target (both
         controllers; :class:`~ihmkit.smc.SlidingModeParams`).
+    stale_is_loss : bool
+        A pose older than ``max_pose_age`` after the first one means the tool is gone (a
+        camera that runs but no longer finds the tool, as when it slips out of the pinch
+        and falls out of view): the run ends ``dropped=True`` instead of
+        ``reason="measurements_stopped"``. A tool that slides out of the pinch barely
+        turns first, so the overshoot check alone does not see such a drop.
 
     Returns
     -------
@@ -215,6 +222,8 @@ def run_pivot_episode(
     hold_tries = check_int("hold_tries", hold_tries, minimum=1)
     if not isinstance(hold_on_arrival, bool):
         raise ConfigurationError(f"hold_on_arrival must be a bool, got {hold_on_arrival!r}")
+    if not isinstance(stale_is_loss, bool):
+        raise ConfigurationError(f"stale_is_loss must be a bool, got {stale_is_loss!r}")
     period = 1.0 / rate_hz
     estimator = AngleVelocityEstimator(frame_period, angle_std, accel_std)
     if controller == "smc":
@@ -300,6 +309,9 @@ def run_pivot_episode(
         reason, message, dropped = "dropped", str(err), True
     except StaleFeedbackError as err:
         reason, message = "measurements_stopped", str(err)
+        if stale_is_loss:
+            reason, dropped = "dropped", True
+            message = f"the tool is no longer seen ({err}): it has left the grasp"
     except (CommunicationError, HardwareFault) as err:
         reason, message = "fault", f"{type(err).__name__}: {err}"
     finally:

@@ -128,6 +128,10 @@ def _options(options: dict, bus) -> dict:
         "acquire_s": check_scalar("acquire_s", options.get("acquire_s", 8.0), positive=True),
         "open_by": check_scalar("open_by", options.get("open_by", 0.3), nonnegative=True),
     }  # fmt: skip
+    stale_is_loss = options.get("stale_is_loss", False)
+    if not isinstance(stale_is_loss, bool):
+        raise ConfigurationError(f"stale_is_loss must be a bool, got {stale_is_loss!r}")
+    out["stale_is_loss"] = stale_is_loss
     gains = options.get("gains")
     if gains is not None and not isinstance(gains, PMPGains):
         raise ConfigurationError(f"gains must be PMPGains or None (probe them), got {gains!r}")
@@ -204,7 +208,11 @@ def run_t42_episode(
         ``timeout_s`` (per set point, 40 s), ``max_pose_age`` (0.25 s), ``log`` (a RunLog),
         ``open_by`` (rad the fingers open by on a lost grasp, 0.3), ``acquire_s`` (tracking:
         the reference starts once the object has held its start for 0.5 s, or after this
-        long from wherever the object got, 8 s).
+        long from wherever the object got, 8 s), ``stale_is_loss`` (False: a pose older
+        than ``max_pose_age`` once the object has been seen means the object is gone - a
+        camera that runs but no longer finds it - so the run ends ``grasp_lost`` and
+        opens and releases the fingers, instead of ``stale_feedback`` holding them; for a
+        camera that keeps running, as a tracker whose object fell out of view).
 
     Returns
     -------
@@ -223,7 +231,7 @@ def run_t42_episode(
     """
     unknown = set(options) - _CONTROL_FIELDS - {
         "gains", "probe", "names", "limits", "tolerance_px", "angle_tolerance", "hold_s",
-        "timeout_s", "max_pose_age", "log", "open_by", "acquire_s",
+        "timeout_s", "max_pose_age", "log", "open_by", "acquire_s", "stale_is_loss",
     }  # fmt: skip
     if unknown:
         raise ConfigurationError(f"unknown options {sorted(unknown)}")
@@ -381,6 +389,9 @@ def run_t42_episode(
         reason, message = "grasp_lost", str(err)
     except StaleFeedbackError as err:
         reason, message = "stale_feedback", str(err)
+        if opts["stale_is_loss"] and ctl is not None and ctl.features is not None:
+            reason = "grasp_lost"
+            message = f"the object is no longer seen ({err}): the grasp is lost"
     except (CommunicationError, HardwareFault) as err:
         reason, message = "hardware_fault", f"{type(err).__name__}: {err}"
     except BaseException:

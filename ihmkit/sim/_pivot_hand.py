@@ -29,6 +29,7 @@ def pivot_hand(
     seed: int | None = None,
     clock: SimClock | None = None,
     max_substep: float = 0.002,
+    on_grasp_lost: str = "raise",
 ) -> SimulatedHand:
     """A gripper-only :class:`SimulatedHand` watching a pinched tool with a camera.
 
@@ -52,6 +53,11 @@ def pivot_hand(
         Camera frames per second (30 in the paper).
     seed : int, optional
         Seeds the camera noise (anything :func:`numpy.random.default_rng` takes).
+    on_grasp_lost : {"raise", "observe"}
+        The :class:`SimulatedHand`'s: ``"raise"`` raises a dropped tool's
+        :class:`~ihmkit.errors.GraspLostError` from the clock advance, ``"observe"`` only
+        records it in ``hand.lost``; either way the camera exposes no frame of the tool
+        after the drop (frames already in the tracker still arrive), so its pose goes stale.
     """
     clock = clock if clock is not None else SimClock()
     rate = check_scalar("frame_rate", frame_rate, positive=True)
@@ -73,4 +79,5 @@ def pivot_hand(
         pose_source=camera,
         max_substep=max_substep,
         pose_period=1.0 / rate,
+        on_grasp_lost=on_grasp_lost,
     )

@@ -153,6 +153,7 @@ def t42_hand(
     clock: SimClock | None = None,
     max_substep: float = 0.01,
     plant: T42Plant | None = None,
+    on_grasp_lost: str = "raise",
 ) -> SimulatedHand:
     """A simulated T42 pinching ``obj``, seen by the paper's camera.
 
@@ -166,7 +167,10 @@ def t42_hand(
     and ``squeeze`` only set where the servos start.
 
     The hand's parts are ``hand.bus``, ``hand.pose_source`` (its ``camera`` is the camera
-    model), ``hand.clock`` and ``hand.plant``.
+    model), ``hand.clock`` and ``hand.plant``. ``on_grasp_lost`` is the
+    :class:`SimulatedHand`'s: ``"raise"`` (default) raises the plant's
+    :class:`~ihmkit.errors.GraspLostError` from the clock advance, ``"observe"`` only
+    records it in ``hand.lost``; either way the camera sees no object after the loss.
     """
     clock = clock if clock is not None else SimClock()
     if seed is not None:  # the camera is seeded with seed + 1: an int
@@ -187,7 +191,13 @@ def t42_hand(
     bus = FakeServoBus(motors, position_noise=position_noise, seed=seed)
     if plant is None:
         plant = T42Plant(obj, creep=creep, seed=seed)
-    visible = (lambda: plant.lost is None) if isinstance(plant, T42Plant) else None
+    hand: list[SimulatedHand] = []
+
+    def visible() -> bool:  # the object is gone once the hand (or the T42 plant) lost it
+        if hand and hand[0].lost is not None:
+            return False
+        return not (isinstance(plant, T42Plant) and plant.lost is not None)
+
     source = T42Camera(
         clock,
         camera,
@@ -197,11 +207,15 @@ def t42_hand(
         visible=visible,
         seed=None if seed is None else seed + 1,
     )
-    return SimulatedHand(
-        bus,
-        clock=clock,
-        plant=plant,
-        pose_source=source,
-        max_substep=max_substep,
-        pose_period=1.0 / 30.0,
+    hand.append(
+        SimulatedHand(
+            bus,
+            clock=clock,
+            plant=plant,
+            pose_source=source,
+            max_substep=max_substep,
+            pose_period=1.0 / 30.0,
+            on_grasp_lost=on_grasp_lost,
+        )
     )
+    return hand[0]

@@ -105,6 +105,57 @@ def test_opening_past_the_slip_out_point_is_reported_as_a_drop():
     assert hand.gripper.read_separation()[0] <= CONTACT + 0.001
 
 
+def test_a_drop_is_detected_by_the_runner_when_the_hand_only_observes():
+    """End to end with ``on_grasp_lost="observe"``: the hand raises nothing, so the drop
+    comes from the runner's own measurement (the camera no longer finds the tool)."""
+    plant = PivotPlant(paper_tool("tool1"), math.radians(45.0))
+    hand = pivot_hand(plant, seed=1, separation=CONTACT - 0.006, on_grasp_lost="observe")
+    ep = run_pivot_episode(hand, 0.0, d_max=CONTACT + 0.001, stale_is_loss=True)
+    assert plant.dropped is not None and hand.lost is not None  # the plant did drop it
+    assert ep.dropped and ep.reason == "dropped"
+    assert "no longer seen" in ep.message and "slipped out" not in ep.message
+    # the tool slid out barely turned: the overshoot check could not have seen it
+    assert abs(ep.trajectory["theta"][-1] - math.radians(45.0)) < math.radians(5.0)
+    for value in ep.errors_deg().values():
+        assert value is not None and math.isfinite(value)
+
+
+def test_an_observed_drop_without_stale_is_loss_is_measurements_stopped():
+    plant = PivotPlant(paper_tool("tool1"), math.radians(45.0))
+    hand = pivot_hand(plant, seed=1, separation=CONTACT - 0.006, on_grasp_lost="observe")
+    ep = run_pivot_episode(hand, 0.0, d_max=CONTACT + 0.001)
+    assert hand.lost is not None
+    assert ep.reason == "measurements_stopped" and not ep.dropped
+
+
+def test_a_heavy_tool_dropped_past_the_target_is_seen_by_the_overshoot_check():
+    """A tool that falls past the target while the camera still sees it: the overshoot
+    check fires from the measured angle alone (the plant raises nothing)."""
+
+    class Falling:  # once the gripper opens past contact it turns freely, for good
+        def __init__(self):
+            self.theta, self.omega, self.free = math.radians(45.0), 0.0, False
+
+        @property
+        def object_pose(self):
+            return Pose2D(0.0, 0.0, self.theta)
+
+        def step(self, dt, actuators):
+            self.free = self.free or actuators.separation > CONTACT - 0.004
+            if self.free:
+                self.omega -= 40.0 * dt
+                self.theta += self.omega * dt
+
+    hand = pivot_hand(Falling(), seed=1, separation=CONTACT - 0.006, on_grasp_lost="observe")
+    ep = run_pivot_episode(hand, 0.0, d_max=CONTACT + 0.001)
+    assert ep.dropped and ep.reason == "dropped" and "past the target" in ep.message
+
+
+def test_stale_is_loss_must_be_a_bool():
+    with pytest.raises(ConfigurationError, match="stale_is_loss must be a bool"):
+        run_pivot_episode(pivot_hand(), 0.0, stale_is_loss="yes")
+
+
 def test_measurements_stopping_holds_the_last_command_and_stops():
     plant = PivotPlant(paper_tool("tool2"), math.radians(45.0))
     hand = pivot_hand(plant, seed=2, separation=CONTACT - 0.006)

@@ -120,6 +120,47 @@ def test_lost_prism_is_reported_and_the_fingers_released(tmp_path):
     assert any(r["event"] == "safe_state" for r in records)
 
 
+def test_lost_prism_is_detected_by_the_runner_when_the_hand_only_observes(tmp_path):
+    """End to end with ``on_grasp_lost="observe"``: the hand raises nothing, so the loss
+    comes from the runner's own measurement (the camera no longer finds the object); the
+    fingers are opened and released, as when the hand reports it."""
+    hand = t42_hand("prism-2x4cm", seed=4, on_grasp_lost="observe")
+    u0, v0, _ = start_px(hand)
+    start = hand.bus.read_positions()
+    with RunLog(tmp_path / "run.jsonl", clock=hand.clock) as log:
+        result = run_t42_episode(hand, [(u0, v0), (u0 + 110, v0 + 20)], adaptive=False,
+                                 stale_is_loss=True, log=log)  # fmt: skip
+    assert hand.lost is not None and "prism" in str(hand.lost)  # the plant did lose it
+    assert [sp.reached for sp in result.set_points] == [True, False]
+    assert result.reason == "grasp_lost" and "no longer seen" in result.message
+    assert "prism" not in result.message  # the runner's words, not the plant's
+    for name in ("left", "right"):
+        assert hand.bus.true_state(name)["torque"] is False
+    # opened by open_by (0.3 rad) from the start before the torque went off
+    records = read_run_log(tmp_path / "run.jsonl")
+    safe = [r for r in records if r["event"] == "safe_state"]
+    assert safe and safe[-1]["policy"] == "park_then_release"
+    assert hand.bus.read_positions()["left"] == pytest.approx(start["left"] - 0.3, abs=0.02)
+
+
+def test_an_observed_loss_without_stale_is_loss_ends_as_stale_feedback():
+    """The default: a camera that stops delivering might have failed, so the runner holds
+    the last goals rather than opening the fingers."""
+    hand = t42_hand("prism-2x4cm", seed=4, on_grasp_lost="observe")
+    u0, v0, _ = start_px(hand)
+    result = run_t42_episode(hand, [(u0, v0), (u0 + 110, v0 + 20)], adaptive=False)
+    assert hand.lost is not None
+    assert result.reason == "stale_feedback"
+    for name in ("left", "right"):
+        assert hand.bus.true_state(name)["torque"] is True
+
+
+def test_stale_is_loss_must_be_a_bool():
+    hand = t42_hand("prism-2x4cm", seed=4)
+    with pytest.raises(ConfigurationError, match="stale_is_loss must be a bool"):
+        run_t42_episode(hand, [(300.0, 240.0)], adaptive=False, stale_is_loss=1)
+
+
 def test_stale_camera_stops_and_holds():
     hand = model_hand()
     u0, v0, _ = start_px(hand)

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from ihmkit.errors import ConfigurationError, GraspLostError
+from ihmkit.errors import ConfigurationError, GraspLostError, StaleFeedbackError
 from ihmkit.hw.fakes import FakeGripper, FakePoseSource
 from ihmkit.hw.interfaces import GripperBoard, PoseSource
 from ihmkit.sim import (
@@ -103,6 +103,32 @@ def test_pivot_hand_reports_a_drop_from_the_step():
     with pytest.raises(GraspLostError, match="slipped out"):
         hand.step(1.0)
     assert plant.dropped is not None
+    assert hand.on_grasp_lost == "raise"  # the default
+
+
+def test_pivot_hand_observes_a_drop_and_its_camera_goes_stale():
+    plant = PivotPlant(paper_tool("tool1"), 0.3)
+    hand = pivot_hand(plant, on_grasp_lost="observe", latency=0.05)
+    assert hand.on_grasp_lost == "observe"
+    hand.gripper.command_separation(0.060)
+    hand.step(1.0)  # nothing raised: the drop is recorded
+    assert plant.dropped is not None and "slipped out" in str(hand.lost)
+    assert plant.dropped == str(hand.lost)
+    hand.step(0.1)  # frames exposed before the drop have arrived by now
+    last = hand.pose_source.latest().stamp
+    hand.step(0.5)
+    assert hand.pose_source.latest().stamp == last  # no frame of the tool since
+    with pytest.raises(StaleFeedbackError):
+        hand.pose_source.latest(max_age=0.3)
+    # the gripper still moves: only the tool is gone
+    hand.gripper.command_separation(0.050)
+    hand.step(1.0)
+    assert hand.gripper.read_separation()[0] == pytest.approx(0.050)
+
+
+def test_pivot_hand_rejects_an_unknown_loss_policy():
+    with pytest.raises(ConfigurationError, match="on_grasp_lost"):
+        pivot_hand(on_grasp_lost="ignore")
 
 
 @pytest.mark.parametrize("seed", ["x", 1.5, -1])

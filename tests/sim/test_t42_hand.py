@@ -79,6 +79,60 @@ def test_t42_hand_runs_and_loses_a_prism_at_the_side():
     hand.step(0.5)
     with pytest.raises(StaleFeedbackError):
         hand.pose_source.latest(max_age=0.2)
+    assert hand.on_grasp_lost == "raise"  # the default
+
+
+def _lose_the_prism(hand, q, steps=200):
+    """Open the fingers apart until the hand records a loss; returns the steps taken."""
+    for k in range(1, steps):
+        d = 0.004 * k
+        hand.bus.write_goal_positions({"left": q["left"] + d, "right": q["right"] - d})
+        hand.step(1 / 30)
+        if hand.lost is not None:
+            return k
+    raise AssertionError("the prism was never lost")
+
+
+@pytest.mark.parametrize("own_plant", [False, True])
+def test_t42_hand_observes_a_lost_prism_and_its_camera_goes_stale(own_plant):
+    """In observe mode nothing is raised; the camera sees no object after the loss, both
+    with the T42 plant and with a plant the camera cannot ask (``own_plant``)."""
+    from ihmkit.sim.plants import T42Plant
+
+    class Opaque:  # a T42 plant behind an interface the camera does not know
+        def __init__(self):
+            self.inner = T42Plant("prism-2x4cm", seed=2)
+
+        @property
+        def object_pose(self):
+            return self.inner.object_pose
+
+        def step(self, dt, actuators):
+            return self.inner.step(dt, actuators)
+
+    plant = Opaque() if own_plant else None
+    hand = t42_hand("prism-2x4cm", seed=2, on_grasp_lost="observe", plant=plant)
+    assert hand.on_grasp_lost == "observe"
+    q = hand.bus.read_positions()
+    hand.bus.set_torque(True)
+    hand.step(0.2)
+    seen = hand.pose_source.frames_seen
+    assert seen > 0
+    _lose_the_prism(hand, q)
+    assert "prism" in str(hand.lost)
+    at_loss = hand.pose_source.frames_seen
+    assert at_loss > seen
+    assert not hand.pose_source.visible()
+    hand.step(0.5)
+    assert hand.pose_source.frames_seen == at_loss  # no frame captured since
+    with pytest.raises(StaleFeedbackError):
+        hand.pose_source.latest(max_age=0.2)
+    # the fingers move freely to their goals
+    goal = {"left": q["left"] + 1.0, "right": q["right"] - 1.0}
+    hand.bus.write_goal_positions(goal)
+    hand.step(1.0)
+    for name, value in hand.bus.read_positions().items():
+        assert value == pytest.approx(goal[name], abs=1e-3)
 
 
 def test_pinch_angle_gives_the_squeeze():
