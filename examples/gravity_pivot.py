@@ -37,8 +37,9 @@ from ihmkit.experiments import DEFAULT_WINDOW, run_pivot_episode
 from ihmkit.hw.bundle import (
     HandDevices,
     add_camera_arguments,
-    aruco_camera_steps,
     board_step,
+    camera_steps_from_arguments,
+    check_real_arguments,
     first_pose_step,
     open_devices,
     simulated_hand_step,
@@ -75,11 +76,8 @@ def build_hand(args: argparse.Namespace, clock, log: RunLog) -> HandDevices:
         sleep = time.sleep
         steps = [
             board_step(args.board_port, key="gripper", separation_range=(args.d_min, args.d_max)),
-            *aruco_camera_steps(
-                args.camera, args.intrinsics, args.marker_size, args.marker_id,
-                args.camera_to_hand,
-            ),
-        ]  # fmt: skip
+            *camera_steps_from_arguments(args),
+        ]
     steps.append(first_pose_step(args.max_pose_age, clock=clock, sleep=sleep))
     return HandDevices.from_opened(open_devices(steps, log=log), clock=clock, sleep=sleep)
 
@@ -104,12 +102,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     real.add_argument("--board-port", help="the gripper board, e.g. /dev/ihmkit-gripper")
     add_camera_arguments(real, marker_size=0.03)
     args = parser.parse_args(argv)
-    if args.real:
-        missing = [o for o in ("board_port", "camera", "intrinsics") if not getattr(args, o)]
-        if missing:
-            parser.error("--real needs " + ", ".join("--" + o.replace("_", "-") for o in missing))
-        if args.camera.isdigit():
-            args.camera = int(args.camera)
+    check_real_arguments(parser, args, ("board_port", "camera", "intrinsics"))
     return args
 
 

@@ -42,6 +42,7 @@ from ihmkit.hw.bundle import (
     HandDevices,
     SetupStep,
     add_camera_arguments,
+    check_real_arguments,
     first_pose_step,
     open_devices,
     servo_bus_steps,
@@ -153,12 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not 1 <= args.set_points <= len(SET_POINTS_XY):
         parser.error(f"--set-points must be in 1..{len(SET_POINTS_XY)}")
-    if args.real:
-        missing = [o for o in ("servo_port", "camera", "intrinsics") if not getattr(args, o)]
-        if missing:
-            parser.error("--real needs " + ", ".join("--" + o.replace("_", "-") for o in missing))
-        if args.camera.isdigit():
-            args.camera = int(args.camera)
+    check_real_arguments(parser, args, ("servo_port", "camera", "intrinsics"))
 
     clock = time.monotonic if args.real else SimClock()  # the log's clock is the hand's
     hand: HandDevices | None = None

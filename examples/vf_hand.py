@@ -44,11 +44,10 @@ from ihmkit.hw.bundle import (
     SetupStep,
     add_camera_arguments,
     add_vf_servo_arguments,
-    aruco_camera_steps,
-    board_step,
+    check_real_arguments,
     first_pose_step,
     open_devices,
-    servo_bus_steps,
+    vf_hand_steps_from_arguments,
 )
 from ihmkit.hw.safety import RunLog
 from ihmkit.kinematics import VFGrasp, VFHand
@@ -107,16 +106,7 @@ def build_hand(args: argparse.Namespace, grasp: VFGrasp, clock, log: RunLog):
                 ("right", args.right_id, hand.theta_right_limits),
             )
         ]
-        steps = [
-            *servo_bus_steps(
-                args.servo_port, args.servo_baud, motors, calibration=args.calibration
-            ),
-            board_step(args.board_port),
-            *aruco_camera_steps(
-                args.camera, args.intrinsics, args.marker_size, args.marker_id,
-                args.camera_to_hand,
-            ),
-        ]  # fmt: skip
+        steps = vf_hand_steps_from_arguments(args, motors)
     steps.append(first_pose_step(args.max_pose_age, clock=clock, sleep=sleep))
     opened = open_devices(steps, log=log)
     return HandDevices.from_opened(opened, clock=clock, sleep=sleep), opened.get("true_pose")
@@ -141,14 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     add_vf_servo_arguments(real, current_limit=1.0)
     add_camera_arguments(real, marker_size=0.02)
     args = parser.parse_args(argv)
-    if args.real:
-        missing = [
-            o for o in ("servo_port", "board_port", "camera", "intrinsics") if not getattr(args, o)
-        ]
-        if missing:
-            parser.error("--real needs " + ", ".join("--" + o.replace("_", "-") for o in missing))
-        if args.camera.isdigit():
-            args.camera = int(args.camera)
+    check_real_arguments(parser, args, ("servo_port", "board_port", "camera", "intrinsics"))
 
     grasp = VFGrasp(VFHand(), object_from_spec(args.object))
     goal = parse_state(args.goal, grasp, "goal")

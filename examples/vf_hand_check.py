@@ -49,12 +49,11 @@ from ihmkit.hw.bundle import (
     HandDevices,
     add_camera_arguments,
     add_vf_servo_arguments,
-    aruco_camera_steps,
-    board_step,
+    check_real_arguments,
     first_pose_step,
     open_devices,
-    servo_bus_steps,
     simulated_hand_step,
+    vf_hand_steps_from_arguments,
 )
 from ihmkit.hw.interfaces import FrictionBoard
 from ihmkit.hw.loop import run_loop
@@ -105,16 +104,7 @@ def build_hand(args: argparse.Namespace, clock, log: RunLog) -> HandDevices:
             for name, motor_id in (("left", args.left_id), ("right", args.right_id))
         ]
         # The bus refuses a servo found outside its limits before any torque.
-        steps = [
-            *servo_bus_steps(
-                args.servo_port, args.servo_baud, motors, calibration=args.calibration
-            ),
-            board_step(args.board_port),
-            *aruco_camera_steps(
-                args.camera, args.intrinsics, args.marker_size, args.marker_id,
-                args.camera_to_hand,
-            ),
-        ]  # fmt: skip
+        steps = vf_hand_steps_from_arguments(args, motors)
     steps.append(first_pose_step(args.max_pose_age, clock=clock, sleep=sleep))
     return HandDevices.from_opened(open_devices(steps, log=log), clock=clock, sleep=sleep)
 
@@ -185,14 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.max_speed <= 0 or not math.isfinite(args.max_speed):
         parser.error("--max-speed must be a positive number of rad/s")
-    if args.real:
-        missing = [
-            o for o in ("servo_port", "board_port", "camera", "intrinsics") if not getattr(args, o)
-        ]
-        if missing:
-            parser.error("--real needs " + ", ".join("--" + o.replace("_", "-") for o in missing))
-        if args.camera.isdigit():
-            args.camera = int(args.camera)
+    check_real_arguments(parser, args, ("servo_port", "board_port", "camera", "intrinsics"))
 
     wall0 = time.perf_counter()
     clock = time.monotonic if args.real else SimClock()  # the log's clock is the hand's

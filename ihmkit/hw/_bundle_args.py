@@ -5,7 +5,13 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["add_camera_arguments", "add_vf_servo_arguments"]
+__all__ = [
+    "add_camera_arguments",
+    "add_vf_servo_arguments",
+    "check_real_arguments",
+    "camera_steps_from_arguments",
+    "vf_hand_steps_from_arguments",
+]
 
 
 def add_camera_arguments(group: argparse._ActionsContainer, *, marker_size: float) -> None:
@@ -55,3 +61,48 @@ def add_vf_servo_arguments(group: argparse._ActionsContainer, *, current_limit: 
         help="servo calibration file (ihmkit.hw.dynamixel.calibration, versioned JSON)",
     )
     group.add_argument("--board-port", help="friction board, e.g. /dev/ihmkit-friction")
+
+
+def check_real_arguments(
+    parser: argparse.ArgumentParser, args: argparse.Namespace, required: tuple[str, ...]
+) -> None:
+    """With ``--real``, stop with a usage error naming every option in ``required``
+    (``dest`` names, e.g. ``"servo_port"``) that was not given, and read a numeric
+    ``--camera`` as a camera index."""
+    if not args.real:
+        return
+    missing = [name for name in required if not getattr(args, name)]
+    if missing:
+        parser.error("--real needs " + ", ".join("--" + o.replace("_", "-") for o in missing))
+    camera = getattr(args, "camera", None)
+    if isinstance(camera, str) and camera.isdigit():
+        args.camera = int(camera)
+
+
+def camera_steps_from_arguments(args: argparse.Namespace) -> list:
+    """The ArUco camera's setup steps from the options of :func:`add_camera_arguments`."""
+    from ihmkit.hw._bundle_steps import aruco_camera_steps
+
+    return aruco_camera_steps(
+        args.camera, args.intrinsics, args.marker_size, args.marker_id, args.camera_to_hand
+    )
+
+
+def vf_hand_steps_from_arguments(args: argparse.Namespace, motors) -> list:
+    """A real VF hand's setup steps (servo bus with its calibration, friction board, camera)
+    from the options of :func:`add_vf_servo_arguments` and :func:`add_camera_arguments`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+    motors : sequence of MotorConfig
+        The fingers' servos.
+    """
+    from ihmkit.hw._bundle_steps import board_step, servo_bus_steps
+
+    return [
+        *servo_bus_steps(args.servo_port, args.servo_baud, motors, calibration=args.calibration),
+        board_step(args.board_port),
+        *camera_steps_from_arguments(args),
+    ]

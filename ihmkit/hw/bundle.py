@@ -46,7 +46,13 @@ for them by :func:`add_camera_arguments` and :func:`add_vf_servo_arguments`. Exa
         raise SystemExit(f"setup failed: {err}")   # one line: the step and its error
 """
 
-from ihmkit.hw._bundle_args import add_camera_arguments, add_vf_servo_arguments
+from ihmkit.hw._bundle_args import (
+    add_camera_arguments,
+    add_vf_servo_arguments,
+    camera_steps_from_arguments,
+    check_real_arguments,
+    vf_hand_steps_from_arguments,
+)
 from ihmkit.hw._bundle_devices import (
     DEVICE_KEYS,
     FIRST_POSE_POLL,
@@ -66,6 +72,9 @@ from ihmkit.hw._bundle_steps import (
 __all__ = [
     "add_camera_arguments",
     "add_vf_servo_arguments",
+    "camera_steps_from_arguments",
+    "check_real_arguments",
+    "vf_hand_steps_from_arguments",
     "DEVICE_KEYS",
     "FIRST_POSE_POLL",
     "FIRST_POSE_TIMEOUT",

@@ -254,3 +254,24 @@ def test_the_shared_options_parse_into_what_the_steps_take():
     assert args.current_limit == 0.7 and args.calibration is None and args.board_port is None
     assert (args.camera, args.intrinsics, args.camera_to_hand) == ("0", None, None)
     assert args.marker_size == 0.015 and args.marker_id == 3
+
+
+def test_real_options_are_required_only_with_real_and_a_numeric_camera_is_an_index(capsys):
+    import argparse
+
+    from ihmkit.hw.bundle import add_camera_arguments, check_real_arguments
+
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--real", action="store_true")
+    parser.add_argument("--board-port")
+    add_camera_arguments(parser, marker_size=0.02)
+    needed = ("board_port", "camera", "intrinsics")
+    check_real_arguments(parser, parser.parse_args([]), needed)  # simulated: nothing needed
+    with pytest.raises(SystemExit):
+        check_real_arguments(parser, parser.parse_args(["--real", "--camera", "0"]), needed)
+    assert "--real needs --board-port, --intrinsics" in capsys.readouterr().err
+    args = parser.parse_args(
+        ["--real", "--board-port", "/dev/x", "--camera", "2", "--intrinsics", "c.yaml"]
+    )
+    check_real_arguments(parser, args, needed)
+    assert args.camera == 2
