@@ -37,28 +37,16 @@ def test_gravity_pivot_on_emulated_hardware(tmp_path, monkeypatch, capsys):
     """--real: SerialBoard on the board emulator's pty as the gripper, ArucoPoseSource on a
     video of a tool held at 30 deg. The tool cannot move (it is a video), so the loop
     must open the gripper toward d_max, as Eqs. (9)-(12) ask of a tool that lags."""
-    cv2 = pytest.importorskip("cv2")
-    import json
+    pytest.importorskip("cv2")
 
     from ihmkit.hw import BoardEmulator
 
-    from .hw.test_camera import CAMERA_TO_HAND, HEIGHT, INTRINSICS, MARKER, WIDTH, render, rot_z
+    from .hw.test_camera import MARKER, rot_z, write_camera_files
 
     hand_to_object = np.eye(4)
     hand_to_object[:3, :3] = rot_z(math.radians(60.0))  # marker 7 sits turned on the tool
     hand_to_object[:3, 3] = [0.03, 0.09, 0.0]
-    frame = cv2.cvtColor(render(hand_to_object, ids=(7,)), cv2.COLOR_GRAY2BGR)
-    video = tmp_path / "camera.avi"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (WIDTH, HEIGHT))
-    if not writer.isOpened():
-        pytest.skip("this OpenCV build cannot write MJPG video")
-    for _ in range(300):
-        writer.write(frame)
-    writer.release()
-    calibration = tmp_path / "camera.yaml"
-    INTRINSICS.save_opencv_file(str(calibration))
-    extrinsics = tmp_path / "camera_to_hand.json"
-    extrinsics.write_text(json.dumps(CAMERA_TO_HAND.tolist()))
+    video, calibration, extrinsics = write_camera_files(tmp_path, hand_to_object, 300)
 
     module = load("gravity_pivot", monkeypatch)
     log = tmp_path / "run.jsonl"

@@ -1,7 +1,6 @@
 """The example scripts, run as a user would (simulated, and on emulated hardware)."""
 
 import importlib.util
-import json
 import math
 import sys
 import threading
@@ -60,25 +59,14 @@ class HandRig:
 def hand_rig(tmp_path, request):
     """A recorded camera video (``frames`` of them at 30 fps, by indirect
     parametrisation; 600 by default), its calibration and the camera's extrinsics."""
-    cv2 = pytest.importorskip("cv2")
+    pytest.importorskip("cv2")
     pytest.importorskip("serial")
-    from .hw.test_camera import CAMERA_TO_HAND, HEIGHT, INTRINSICS, MARKER, WIDTH, render
+    from .hw.test_camera import MARKER, write_camera_files
 
     frames = getattr(request, "param", 600)
     hand_to_object = np.eye(4)
     hand_to_object[:3, 3] = [0.03, 0.09, 0.0]
-    frame = cv2.cvtColor(render(hand_to_object, ids=(7,)), cv2.COLOR_GRAY2BGR)
-    video = tmp_path / "camera.avi"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (WIDTH, HEIGHT))
-    if not writer.isOpened():
-        pytest.skip("this OpenCV build cannot write MJPG video")
-    for _ in range(frames):
-        writer.write(frame)
-    writer.release()
-    intrinsics = tmp_path / "camera.yaml"
-    INTRINSICS.save_opencv_file(str(intrinsics))
-    extrinsics = tmp_path / "camera_to_hand.json"
-    extrinsics.write_text(json.dumps(CAMERA_TO_HAND.tolist()))
+    video, intrinsics, extrinsics = write_camera_files(tmp_path, hand_to_object, frames)
     return HandRig(tmp_path, video, intrinsics, extrinsics, MARKER)
 
 
@@ -317,22 +305,14 @@ def test_vf_hand_on_emulated_hardware(tmp_path, monkeypatch, capsys):
     finger that pushes in current mode, so the run cannot reach its goal: it commands
     the emulated servos and surfaces until its measurements say the grasp is gone (or
     the timeout), and ends safely with the log complete."""
-    cv2 = pytest.importorskip("cv2")
+    pytest.importorskip("cv2")
     from ihmkit.experiments import object_from_spec
     from ihmkit.hw.board.emulator import BoardEmulator
     from ihmkit.hw.dynamixel.emulator import DxlEmulator
     from ihmkit.kinematics import VFGrasp, VFHand
     from ihmkit.state import FingerSpaceState
 
-    from .hw.test_camera import (
-        CAMERA_TO_HAND,
-        HEIGHT,
-        INTRINSICS,
-        MARKER,
-        WIDTH,
-        object_to_marker,
-        render,
-    )  # fmt: skip
+    from .hw.test_camera import MARKER, object_to_marker, write_camera_files
 
     grasp = VFGrasp(VFHand(), object_from_spec("square:0.025"))
     start = FingerSpaceState(0.095, 0.095, 0)
@@ -343,18 +323,7 @@ def test_vf_hand_on_emulated_hardware(tmp_path, monkeypatch, capsys):
     hand_to_marker[:2, :2] = [[c, -s], [s, c]]
     hand_to_marker[:2, 3] = [pose.x, pose.y]
     hand_to_object = hand_to_marker @ np.linalg.inv(object_to_marker(7))
-    frame = cv2.cvtColor(render(hand_to_object, ids=(7,)), cv2.COLOR_GRAY2BGR)
-    video = tmp_path / "camera.avi"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (WIDTH, HEIGHT))
-    if not writer.isOpened():
-        pytest.skip("this OpenCV build cannot write MJPG video")
-    for _ in range(900):
-        writer.write(frame)
-    writer.release()
-    calibration = tmp_path / "camera.yaml"
-    INTRINSICS.save_opencv_file(str(calibration))
-    extrinsics = tmp_path / "camera_to_hand.json"
-    extrinsics.write_text(json.dumps(CAMERA_TO_HAND.tolist()))
+    video, calibration, extrinsics = write_camera_files(tmp_path, hand_to_object, 900)
 
     def ticks(rad):
         return int(round(2048 + rad / (2 * math.pi) * 4096))

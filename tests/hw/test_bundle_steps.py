@@ -150,23 +150,12 @@ def test_board_steps_open_the_board_as_friction_board_or_gripper():
 @pytest.fixture
 def camera_files(tmp_path):
     """A rendered video of marker 7 at (30, 90) mm, its intrinsics and extrinsics."""
-    cv2 = pytest.importorskip("cv2")
-    from .test_camera import CAMERA_TO_HAND, HEIGHT, INTRINSICS, MARKER, WIDTH, render
+    pytest.importorskip("cv2")
+    from .test_camera import MARKER, write_camera_files
 
     hand_to_object = np.eye(4)
     hand_to_object[:3, 3] = [0.03, 0.09, 0.0]
-    frame = cv2.cvtColor(render(hand_to_object, ids=(7,)), cv2.COLOR_GRAY2BGR)
-    video = tmp_path / "camera.avi"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (WIDTH, HEIGHT))
-    if not writer.isOpened():
-        pytest.skip("this OpenCV build cannot write MJPG video")
-    for _ in range(60):
-        writer.write(frame)
-    writer.release()
-    intrinsics = tmp_path / "camera.yaml"
-    INTRINSICS.save_opencv_file(str(intrinsics))
-    extrinsics = tmp_path / "camera_to_hand.json"
-    extrinsics.write_text(json.dumps(CAMERA_TO_HAND.tolist()))
+    video, intrinsics, extrinsics = write_camera_files(tmp_path, hand_to_object, 60)
     return video, intrinsics, extrinsics, MARKER
 
 

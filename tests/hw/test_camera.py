@@ -87,6 +87,28 @@ def render(hand_to_object, ids=(7,), background=110, marker_px=240, margin=60):
     return image
 
 
+def write_camera_files(tmp_path, hand_to_object, frames, ids=(7,)):
+    """A recorded MJPG video (``frames`` at 30 fps) of the markers ``ids`` of an object at
+    ``hand_to_object``, with the intrinsics YAML and camera-to-hand JSON a real-hand script
+    takes: ``(video, intrinsics, camera_to_hand)`` paths (skips when OpenCV cannot write
+    MJPG)."""
+    import json
+
+    frame = cv2.cvtColor(render(hand_to_object, ids=ids), cv2.COLOR_GRAY2BGR)
+    video = tmp_path / "camera.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (WIDTH, HEIGHT))
+    if not writer.isOpened():
+        pytest.skip("this OpenCV build cannot write MJPG video")
+    for _ in range(frames):
+        writer.write(frame)
+    writer.release()
+    intrinsics = tmp_path / "camera.yaml"
+    INTRINSICS.save_opencv_file(str(intrinsics))
+    extrinsics = tmp_path / "camera_to_hand.json"
+    extrinsics.write_text(json.dumps(CAMERA_TO_HAND.tolist()))
+    return video, intrinsics, extrinsics
+
+
 def setup(ids=(7, 3)):
     return ArucoSetup(
         intrinsics=INTRINSICS,
