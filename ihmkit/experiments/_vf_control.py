@@ -1,8 +1,10 @@
 """The VF paper's three controllers, as decisions from measurements (VF paper, Sec. 2).
 
 * :class:`FeedforwardController` - the "motion planner" method: the plan's via points
-  turned into finger commands and friction switches, executed open loop (each segment
-  moves the driven finger by the model's angle change along it).
+  turned into finger commands and friction switches, executed open loop, as the lab
+  executed them: each slide sends the finger that opens (the holding finger moving the
+  object up the sliding one, the sliding finger moving it down) to the model's angle
+  at the via point; each turn moves the left finger by the model's angle change.
 * :class:`ServoController` - visual servoing: rotations first (go where the turn is
   feasible, computed from the kinematics; turn; resume), then both sliding Jacobians
   each tick and the mode closest to the straight line to the goal.
@@ -12,19 +14,22 @@
 
 A controller gets a :class:`~ihmkit.experiments._vf_io.Measurement` (camera pose and
 finger angles) and the hand's I/O state (mode, driven finger's goal), and returns a
-:class:`Command`; it never sees the plant.
+:class:`Command`; it never sees the plant. In every slide the finger that opens is the
+one position-controlled (:func:`~ihmkit.experiments._vf_io.opening_finger`); a
+holding-finger rate from the sliding Jacobians becomes the sliding finger's rate
+through the model's closure when that finger drives.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ihmkit._validation import check_scalar
 from ihmkit.errors import ConfigurationError, GraspLostError, InfeasibleStateError, NoPathError
-from ihmkit.experiments._vf_io import Measurement, VFHandIO, driver_of
+from ihmkit.experiments._vf_io import Measurement, VFHandIO, opening_finger
 from ihmkit.kinematics import Turn, VFGrasp, rotation_feasible
 from ihmkit.servo import (
     SlideStep,
@@ -170,12 +175,14 @@ class VFControlOptions:
 class Command:
     """One tick's decision.
 
-    ``mode`` is the friction mode to be in; the driven finger's goal then moves by
-    ``step`` rad, or towards ``target`` rad by at most ``max_step``. ``done`` ends the
-    episode with that reason.
+    ``mode`` is the friction mode to be in, ``driver`` the finger to position-control
+    in it (None: :func:`~ihmkit.experiments._vf_io.driver_of`'s); the driven finger's
+    goal then moves by ``step`` rad, or towards ``target`` rad by at most
+    ``max_step``. ``done`` ends the episode with that reason.
     """
 
     mode: FrictionMode
+    driver: Finger | None = None
     step: float = 0.0
     target: float | None = None
     max_step: float = 0.0
@@ -368,7 +375,19 @@ class _Base:
             if self._blocked(other, m, state):
                 return Command(io.mode or step.mode, phase=phase + "_blocked")
             step = other
-        return Command(step.mode, step=step.rate * self.dt, phase=phase)
+        return self.slide_command(step.mode, step.rate, state, phase)
+
+    def slide_command(
+        self, mode: FrictionMode, holding_rate: float, state: FingerSpaceState, phase: str
+    ) -> Command:
+        """The command of a slide at ``holding_rate`` rad/s of the holding finger: the
+        finger that opens drives; the sliding finger's rate is the holding rate times
+        the model's ``d theta_slide / d theta_hold`` at ``state``."""
+        driver = opening_finger(mode, holding_rate)
+        step = holding_rate * self.dt
+        if driver is not mode.holding_finger:
+            step *= slide_ratio(self.model, state, mode.holding_finger)
+        return Command(mode, driver=driver, step=step, phase=phase)
 
 
 class ServoController(_Base):
@@ -419,22 +438,26 @@ class FeedforwardController(_Base):
         rotating = via.action.startswith("rotate")
         rate = self.opt.turn_rate if rotating else self.opt.max_rate
         if self._target is None:
-            lo, hi = (
-                self.model.hand.theta_left_limits
-                if driver_of(via.mode) is Finger.LEFT
-                else self.model.hand.theta_right_limits
-            )
             self._t0 = m.time
             if rotating:
+                self._driver = Finger.LEFT
                 delta = turn_drive(self.model, self._prev, _turn_of(via.action))[0]
+                target = io.goal + delta
             else:
                 holding = via.mode.holding_finger
-                idx = 0 if driver_of(via.mode) is Finger.LEFT else 1
-                delta = (
-                    self.model.finger_angles(via.state, holding)[idx]
-                    - self.model.finger_angles(self._prev, holding)[idx]
-                )
-            self._target = min(hi, max(lo, io.goal + delta))  # a limit ends the segment
+                before = self.model.finger_angles(self._prev, holding)
+                after = self.model.finger_angles(via.state, holding)
+                h = 0 if holding is Finger.LEFT else 1
+                self._driver = opening_finger(via.mode, after[h] - before[h])
+                target = after[0 if self._driver is Finger.LEFT else 1]
+            if io.driver is not self._driver:
+                return Command(via.mode, driver=self._driver, phase=via.action)
+            lo, hi = (
+                self.model.hand.theta_left_limits
+                if self._driver is Finger.LEFT
+                else self.model.hand.theta_right_limits
+            )
+            self._target = min(hi, max(lo, target))  # a limit ends the segment
             self._expected = abs(self._target - io.goal) / rate + 2.0
         stalled = m.time - self._t0 > self._expected
         at_limit = self.near_limit(m, self._target - io.goal)  # a safety stop, not feedback
@@ -446,8 +469,14 @@ class FeedforwardController(_Base):
             self._i += 1
             self._prev = via.state
             self._target = None
-            return Command(via.mode, phase=via.action)
-        return Command(via.mode, target=self._target, max_step=rate * self.dt, phase=via.action)
+            return Command(via.mode, driver=self._driver, phase=via.action)
+        return Command(
+            via.mode,
+            driver=self._driver,
+            target=self._target,
+            max_step=rate * self.dt,
+            phase=via.action,
+        )
 
 
 class HybridController(_Base):
@@ -514,7 +543,7 @@ class HybridController(_Base):
         if st.along <= o.via_tolerance or self._blocked(st, m, state):
             self._advance()
             return Command(via.mode, phase=via.action)
-        return Command(via.mode, step=st.rate * self.dt, phase=via.action)
+        return self.slide_command(via.mode, st.rate, state, via.action)
 
     def _advance(self) -> None:
         via = self.plan.via_points[self._i]
@@ -531,6 +560,27 @@ class HybridController(_Base):
         denom = float(ab @ ab)
         t = 0.0 if denom == 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / denom))
         return float(np.hypot(*(p - (a + t * ab)))) > self.opt.replan_bound
+
+
+def slide_ratio(model: VFGrasp, state: FingerSpaceState, holding: Finger) -> float:
+    """``d theta_slide / d theta_hold`` along a slide at ``state``, from the model's
+    closure (a central difference of 0.1 mm in the sliding contact). Both fingers turn
+    the same way, so the ratio is positive; 1 where the model has no closure there
+    (the measured state need not be feasible on the model)."""
+    h = 0 if holding is Finger.LEFT else 1
+    eps = 1e-4
+    try:
+        if holding is Finger.LEFT:
+            a = model.finger_angles(replace(state, d_right=state.d_right - eps), holding)
+            b = model.finger_angles(replace(state, d_right=state.d_right + eps), holding)
+        else:
+            a = model.finger_angles(replace(state, d_left=state.d_left - eps), holding)
+            b = model.finger_angles(replace(state, d_left=state.d_left + eps), holding)
+    except InfeasibleStateError:
+        return 1.0
+    d_hold = b[h] - a[h]
+    ratio = (b[1 - h] - a[1 - h]) / d_hold if d_hold != 0.0 else 1.0
+    return ratio if math.isfinite(ratio) and ratio > 0.0 else 1.0
 
 
 def snap_to_lattice(planner, state: FingerSpaceState) -> FingerSpaceState:

@@ -389,8 +389,8 @@ def run_vf_episode(
         def tick(now: float) -> dict:
             m = measure()
             cmd: Command = controller.step(m, io)
-            if io.mode != cmd.mode:
-                io.set_mode(cmd.mode)
+            if io.mode != cmd.mode or (cmd.driver is not None and cmd.driver is not io.driver):
+                io.set_mode(cmd.mode, cmd.driver)
                 m = measure()  # the switch took time: feed the watchdog again
             if cmd.done is None:
                 if cmd.target is not None:
@@ -405,6 +405,7 @@ def run_vf_episode(
                 "pose": m.pose,
                 "fingers": [m.theta_left, m.theta_right],
                 "mode": str(io.mode),
+                "driver": io.driver.value,
                 "goal_angle": io.goal,
                 "phase": cmd.phase,
             }

@@ -4,8 +4,20 @@
 finger angles (servo bus, rad) and the object pose (pose source), feeds the watchdog
 with the camera's time stamps, switches the friction surfaces (raising before
 lowering, so the object is never on {low, low}) and the servo modes the lab used
-(REFERENCE.md section 1: the holding finger position-controlled and moving, the other
-pushing in current mode to keep contact), and moves the driven finger's goal.
+(REFERENCE.md section 1: one finger position-controlled and moving, the other pushing
+in current mode to keep contact), and moves the driven finger's goal.
+
+Which finger is position-controlled in a slide is the one that opens
+(:func:`opening_finger`): both fingers turn the same way in a slide, one opening and
+one closing, and a finger pushing in current mode can follow only by closing. Moving
+the object up the sliding finger, the holding finger opens and drives; moving it down,
+the sliding finger opens and drives while the holding finger pushes the object after
+it. This is what the lab's hand did (its public controller, ``Motion_plan.py`` of the
+VF hand's repository: "slide ... up" commands the holding finger's angle, "slide ...
+down" the sliding finger's). It matters open loop: a holding finger carries the object
+rigidly, but where a sliding finger's angle puts the object follows from the contact
+(the closure, and the physical corner that touches), so down-slides carry the model's
+contact error.
 """
 
 from __future__ import annotations
@@ -20,7 +32,7 @@ from ihmkit.hw.safety import Watchdog
 from ihmkit.kinematics import VFHand
 from ihmkit.state import Finger, Friction, FrictionMode, Pose2D
 
-__all__ = ["Measurement", "VFHandIO", "driver_of", "hand_sleep"]
+__all__ = ["Measurement", "VFHandIO", "driver_of", "hand_sleep", "opening_finger"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,10 +85,26 @@ def hand_sleep(hand):
 
 
 def driver_of(mode: FrictionMode) -> Finger:
-    """The position-controlled finger of a mode: the holding finger while sliding, the
-    left finger while rotating."""
+    """The position-controlled finger a mode starts with: the holding finger while
+    sliding, the left finger while rotating."""
     holding = mode.holding_finger
     return Finger.LEFT if holding is None else holding
+
+
+def opening_finger(mode: FrictionMode, holding_rate: float) -> Finger:
+    """The finger that opens when the holding finger turns at ``holding_rate`` rad/s in
+    a slide of ``mode``: the one to position-control (see the module's docstring).
+
+    The left finger opens turning counter-clockwise (its angle grows), the right one
+    turning clockwise. In a slide both turn the same way, so a holding finger that
+    closes means the sliding finger opens. A rotation, and a rate of zero, keep
+    :func:`driver_of`'s finger.
+    """
+    holding = mode.holding_finger
+    if holding is None or holding_rate == 0.0:
+        return driver_of(mode)
+    opens = holding_rate > 0.0 if holding is Finger.LEFT else holding_rate < 0.0
+    return holding if opens else holding.other
 
 
 class VFHandIO:
@@ -138,6 +166,7 @@ class VFHandIO:
         self.mode: FrictionMode | None = None
         self.switches = 0  # friction-mode changes after the first mode was set
         self.reseats = 0  # of which re-seats before a turn
+        self.driver = Finger.LEFT  # the position-controlled finger (once a mode is set)
         self.goal: float | None = None  # the driven finger's goal, rad
         self.last: Measurement | None = None
         self._frame: tuple | None = None  # (new stamp, pushing finger, its angle then)
@@ -158,7 +187,7 @@ class VFHandIO:
             float(positions[names[Finger.RIGHT]]),
         )
         if self.mode is not None and (self._frame is None or self._frame[0] != self.last.stamp):
-            pusher = driver_of(self.mode).other
+            pusher = self.driver.other
             self._frame = (self.last.stamp, pusher, self.angle(pusher))
         return self.last
 
@@ -176,7 +205,7 @@ class VFHandIO:
         limit it closes towards, so nothing between the fingers stops it."""
         if self.mode is None:
             return None
-        pusher = driver_of(self.mode).other
+        pusher = self.driver.other
         angle = self.angle(pusher, m)
         limit, past = self._closing(pusher, angle)
         if past < -tolerance:
@@ -198,7 +227,7 @@ class VFHandIO:
         """
         if self.mode is None:
             return err
-        driver = driver_of(self.mode)
+        driver = self.driver
         pusher = driver.other
         dn, pn = self.names[driver], self.names[pusher]
         here = self.bus.read_positions([dn, pn])
@@ -235,19 +264,23 @@ class VFHandIO:
         return m.theta_left if finger is Finger.LEFT else m.theta_right
 
     # -- commanding --------------------------------------------------------------------
-    def set_mode(self, mode: FrictionMode) -> None:
+    def set_mode(self, mode: FrictionMode, driver: Finger | None = None) -> None:
         """Switch the surfaces (high before low), then the servo modes of ``mode``.
 
         While the surfaces move both fingers hold their angles in position control;
-        then the driven finger stays there and the other finger pushes towards the
-        object in current mode.
+        then ``driver`` (by default :func:`driver_of`'s finger) stays there in position
+        control and the other finger pushes towards the object in current mode. Called
+        with the present mode and the other driver, it only swaps the two fingers'
+        servo modes (no surface moves, no switching action).
         """
         if not mode.is_useful:
             raise ConfigurationError(f"{mode} holds nothing; use one of the three VF modes")
-        driver = driver_of(mode)
+        driver = driver_of(mode) if driver is None else Finger(driver)
+        if mode == FrictionMode.ROTATE and driver is not Finger.LEFT:
+            raise ConfigurationError("a rotation is driven by the left finger")
         follower = driver.other
         dn, fn = self.names[driver], self.names[follower]
-        if mode != self.mode:
+        if mode != self.mode or driver is not self.driver:
             # Both fingers hold where they are while the surfaces move, so the transient
             # {high, high} of a switch does not turn the object.
             here = self.bus.read_positions([dn, fn])
@@ -255,6 +288,7 @@ class VFHandIO:
                 self.bus.write_goal_positions({name: here[name]})
                 self.bus.set_operating_mode(name, OperatingMode.POSITION)
                 self.bus.write_goal_positions({name: here[name]})
+        if mode != self.mode:
             steps = [mode]
             if (
                 self.reseat
@@ -281,6 +315,7 @@ class VFHandIO:
         if self.mode is not None and mode != self.mode:
             self.switches += 1
         self.mode = mode
+        self.driver = driver
         self.goal = float(here)
 
     def _limits(self, finger: Finger) -> tuple[float, float]:
@@ -290,7 +325,7 @@ class VFHandIO:
     def drive(self, step: float) -> float:
         """Move the driven finger's goal by ``step`` rad (within the finger's limits)."""
         assert self.mode is not None and self.goal is not None
-        finger = driver_of(self.mode)
+        finger = self.driver
         lo, hi = self._limits(finger)
         self.goal = min(hi, max(lo, self.goal + step))
         name = self.names[finger]
@@ -307,4 +342,4 @@ class VFHandIO:
         """True when the driven finger reads within ``tol`` rad of its goal."""
         if self.mode is None or self.goal is None or self.last is None:
             return False
-        return abs(self.angle(driver_of(self.mode)) - self.goal) <= tol
+        return abs(self.angle(self.driver) - self.goal) <= tol
