@@ -4,7 +4,9 @@ Runs the hybrid method (the planner's via points tracked by visual servoing, VF 
 Sec. 2) on the simulated hand with the default imperfections, beside the planner's
 open-loop execution of the same plan from the same start with the same seed, prints
 both runs' metrics and writes a Fig. 4-style plot when matplotlib is installed.
-Needs numpy only (``pip install .``).
+Needs numpy only (``pip install .``). The hands are the study's
+(:data:`ihmkit.experiments.VF_HANDS`): the true hand is the lab's visual-servoing
+prototype, the planner is told the lab planner's geometry, as the lab's was.
 """
 
 from __future__ import annotations
@@ -26,13 +28,13 @@ def _state(grasp, triple):
     return FingerSpaceState(dl, dr, grasp.face_for_orientation(math.radians(deg)))
 
 
-def _episode(method: str, seed: int, grasp, start, goal_pose):
+def _episode(method: str, seed: int, grasp, model, planner, start, goal_pose):
     from ihmkit.experiments import VF_SUBSTEP, run_vf_episode
     from ihmkit.sim import vf_sim_hand
 
     hand = vf_sim_hand(grasp, start, seed=seed, max_substep=VF_SUBSTEP)
     try:
-        result = run_vf_episode(hand, grasp, goal_pose, method, log_ticks=False)
+        result = run_vf_episode(hand, model, goal_pose, method, planner=planner, log_ticks=False)
         true = hand.true_pose.distance_to(goal_pose)
     finally:
         hand.close()
@@ -46,17 +48,20 @@ def _fmt(v, scale=1.0, unit="", digits=2):
 def _run_demo(args) -> int:
     import time
 
-    from ihmkit.experiments import object_from_spec
-    from ihmkit.kinematics import VFGrasp, VFHand
+    from ihmkit.experiments import VF_HANDS, object_from_spec, planning_model_planner
+    from ihmkit.kinematics import VFGrasp
     from ihmkit.state import Finger
 
-    grasp = VFGrasp(VFHand(), object_from_spec(DEMO["object"]))
+    obj = object_from_spec(DEMO["object"])
+    grasp = VFGrasp(VF_HANDS["servoing"], obj)  # the true hand
+    told = VFGrasp(VF_HANDS["planner"], obj)  # what the lab's planner was told
+    plans = planning_model_planner(told)
     start = _state(grasp, DEMO["start"])
     goal_state = _state(grasp, DEMO["goal"])
     goal_pose = grasp.pose(goal_state, Finger.LEFT)
     wall = time.perf_counter()
-    hybrid, hybrid_true = _episode("hybrid", args.seed, grasp, start, goal_pose)
-    planner, planner_true = _episode("planner", args.seed, grasp, start, goal_pose)
+    hybrid, hybrid_true = _episode("hybrid", args.seed, grasp, grasp, plans, start, goal_pose)
+    planner, planner_true = _episode("planner", args.seed, grasp, told, plans, start, goal_pose)
     wall = time.perf_counter() - wall
     if args.json:
         print(
@@ -69,6 +74,10 @@ def _run_demo(args) -> int:
         )
         return 0 if hybrid.reached else 1
     print("ihmkit demo: variable-friction hand (simulated, default imperfections), 2 cm square")
+    print(
+        "the hand is the lab's visual-servoing prototype (palm 6.2 cm, pads 1.8 cm); the "
+        "planner is told its planner's geometry (5.0 cm, 1.0 cm), as the lab's was"
+    )
     print(
         "start d_L 7.5 cm, d_R 7.5 cm, -90 deg  ->  goal d_L 10.7 cm, d_R 11.5 cm, +90 deg "
         "(two turns and slides)"

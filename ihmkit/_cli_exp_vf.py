@@ -53,6 +53,8 @@ def _run(args) -> int:
         timeout=args.timeout,
         keep_trajectory=bool(args.plot),
         options={"reseat_before_turn": True} if args.reseat else None,
+        hand=args.hand,
+        planner_hand=args.planner_hand,
     )
     executor = local_executor(args.jobs)
     try:
@@ -73,6 +75,8 @@ def _run(args) -> int:
         "failed": sweep.failed,
         "model_error": args.model_error,
         "seed": args.seed,
+        "hand": args.hand,
+        "planner_hand": args.planner_hand,
     }
     if len(errors) > 1:
         out["summary_correct_model"] = summarize(
@@ -98,9 +102,17 @@ def _run(args) -> int:
 
 
 def _print_tables(args, runs, errors, methods, vf_table) -> None:
+    from ihmkit.experiments import VF_HANDS
+
+    def geometry(name):
+        h = VF_HANDS[name]
+        return f"{name} prototype (w_p {h.palm_width * 100:g} cm, f_w {h.pad_thickness * 100:g} cm)"
+
+    told = "the true hand" if args.planner_hand == "same" else geometry(args.planner_hand)
     print(
         f"ihmkit experiment vf: {len(runs)} runs (goals {args.goals}, repeat {args.repeat}, "
-        f"seed {args.seed}), simulated VF hand with the default imperfections"
+        f"seed {args.seed}), simulated VF hand with the default imperfections\n"
+        f"true hand: the {geometry(args.hand)}; the planner is told {told}"
     )
     for e in errors:
         label = "correct object size" if e == 0.0 else f"object size {e * 100:+g} % in the model"
@@ -172,6 +184,21 @@ def register(sub) -> None:
         type=float,
         default=0.0,
         help="also run with the model's object this much too big, e.g. 0.2 (Table 4)",
+    )
+    p.add_argument(
+        "--hand",
+        choices=("servoing", "planner"),
+        default="servoing",
+        help="the true hand: the lab's visual-servoing prototype (w_p 6.2, f_w 1.8 cm) or "
+        "its planner prototype (5.0, 1.0 cm) (default %(default)s)",
+    )
+    p.add_argument(
+        "--planner-hand",
+        choices=("planner", "servoing", "same"),
+        default="planner",
+        help="the geometry the planner and its open-loop commands are told; the lab's "
+        "planner used the planner prototype's on the servoing hand (default %(default)s; "
+        "'same': the true hand)",
     )
     p.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")

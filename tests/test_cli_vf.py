@@ -42,6 +42,22 @@ def test_experiment_vf_prints_tables_and_writes_json(tmp_path, capsys):
     assert "summary_correct_model" in data
 
 
+def test_experiment_vf_names_the_hands(tmp_path, capsys):
+    args = "experiment vf --objects square:0.025 --methods planner --goals goal-1 --json"
+    assert main(f"{args} {tmp_path / 'a.json'}".split()) == 0
+    text = capsys.readouterr().out
+    assert "true hand: the servoing prototype (w_p 6.2 cm, f_w 1.8 cm)" in text
+    assert "the planner is told planner prototype (w_p 5 cm, f_w 1 cm)" in text
+    data = json.loads((tmp_path / "a.json").read_text())
+    assert (data["hand"], data["planner_hand"]) == ("servoing", "planner")
+    assert main(f"{args} {tmp_path / 'b.json'} --hand planner --planner-hand same".split()) == 0
+    assert "the planner is told the true hand" in capsys.readouterr().out
+    (run,) = json.loads((tmp_path / "b.json").read_text())["runs"]
+    assert (run["hand"], run["planner_hand"]) == ("planner", "planner")
+    with pytest.raises(SystemExit):
+        main(f"{args} - --hand t42".split())
+
+
 def test_experiment_vf_reseats_before_turns_only_when_asked(capsys):
     """Off by default (the plant turns the object about its two contacts); --reseat
     passes through {high, low} before a turn entered from a slide on the left finger."""

@@ -21,6 +21,8 @@ real hand, unchanged. Sweeps run on any :class:`concurrent.futures.Executor`.
 ``vf_table``           the VF study's table, shaped like the paper's Tables 1-4
 ``plot_vf_episode``    a Fig. 4-style plot of one or more episodes (matplotlib)
 ``VF_SUBSTEP``         the VF study's simulation substep, s; ``VF_METRICS`` its table's
+``VF_HANDS``           the lab's two VF hand geometries by name (the study's true hand
+                       and the one its planner is told)
 =====================  ================================================================
 """
 
@@ -75,6 +77,7 @@ from ihmkit.experiments._vf_study import (
     vf_table,
     vf_tasks,
 )
+from ihmkit.experiments._vf_study import HANDS as VF_HANDS
 from ihmkit.experiments._vf_study import METRICS as VF_METRICS
 from ihmkit.experiments._vf_study import SUBSTEP as VF_SUBSTEP
 
@@ -127,4 +130,5 @@ __all__ = [
     "vf_tasks",
     "VF_METRICS",
     "VF_SUBSTEP",
+    "VF_HANDS",
 ]

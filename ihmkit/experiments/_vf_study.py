@@ -14,6 +14,17 @@ A task builds the simulated hand around the *true* object (:func:`ihmkit.sim.vf_
 with the default imperfections, seeded) and gives the controller a model whose object
 is ``1 + model_error`` times the true size (Table 4). Goals are poses of the true
 object, so they are physically where the paper's goals were: in the image.
+
+Two hand geometries, as in the lab (:data:`HANDS`): the true hand is the lab's
+visual-servoing prototype (``w_p`` 6.2 cm, ``f_w`` 1.8 cm, REFERENCE.md section 1), and
+visual servoing and hybrid's tracking are told it; the planner - its plan, and the
+finger angles the feedforward commands - is told the lab planner's geometry (``w_p``
+5.0 cm, ``f_w`` 1.0 cm), as the lab's planner and its executor (``Motion_plan.py`` of
+the hand's public repository, which sends the planned angles to the servos) were,
+while its visual-servoing node used 6.2 and 1.8 cm on the same hand. That is the
+"inaccuracy of the hand-object model" to which the VF paper (Sec. 2, the hybrid
+method) attributes the planner's open-loop error. ``planner_hand="same"`` tells the
+planner the true hand instead.
 """
 
 from __future__ import annotations
@@ -21,6 +32,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -33,6 +45,7 @@ from ihmkit.state import Finger, FingerSpaceState
 __all__ = [
     "DEFAULT_OBJECTS",
     "GOALS",
+    "HANDS",
     "METRICS",
     "object_from_spec",
     "standard_start",
@@ -51,6 +64,18 @@ DEFAULT_OBJECTS = (
     "octagon:0.01",
 )
 GOALS = ("goal-1", "goal-2", "goal-3", "goal-4")
+_FINGER_END = 0.15  # m: the lab executor's finger length (FINGER_END, Motion_plan.py)
+HANDS = {
+    "servoing": replace(VFHand.servoing_prototype(), pad_end=_FINGER_END),
+    "planner": VFHand(pad_end=_FINGER_END),
+}
+"""The lab's two VF hand geometries by name (REFERENCE.md section 1): the
+visual-servoing prototype (``w_p`` 6.2 cm, ``f_w`` 1.8 cm), the study's true hand by
+default, and the planner prototype (5.0 and 1.0 cm), the geometry the lab's planner
+was told. Both have the lab's 15 cm fingers (:attr:`VFHand.pad_end`; the kinematics'
+contact range stays the planner's 6.5 to 13 cm)."""
+TRUE_HAND = "servoing"
+PLANNER_HAND = "planner"
 METRICS = ("error_m", "switches", "path_length_m", "time_s", "reached", "replans")
 _MARGIN = 0.008  # m: starts and goals this far inside the workspace of their face
 _RES = 0.001
@@ -95,9 +120,16 @@ def object_from_spec(spec: str, scale: float = 1.0) -> Polygon:
     return Polygon(poly.vertices, name=str(spec))
 
 
+def _hand(name: str) -> VFHand:
+    try:
+        return HANDS[name]
+    except (KeyError, TypeError):
+        raise ConfigurationError(f"hand must be one of {sorted(HANDS)}, got {name!r}") from None
+
+
 @functools.lru_cache(maxsize=32)
-def _grasp(spec: str, scale: float = 1.0) -> VFGrasp:
-    return VFGrasp(VFHand(), object_from_spec(spec, scale))
+def _grasp(spec: str, scale: float = 1.0, hand: str = "planner") -> VFGrasp:
+    return VFGrasp(_hand(hand), object_from_spec(spec, scale))
 
 
 def _inner(grasp: VFGrasp, face: int, margin: float = _MARGIN):
@@ -190,15 +222,23 @@ def vf_tasks(
     timeout: float = 120.0,
     keep_trajectory: bool = False,
     options: dict[str, Any] | None = None,
+    hand: str = TRUE_HAND,
+    planner_hand: str = PLANNER_HAND,
 ) -> list[dict[str, Any]]:
     """The sweep's tasks (picklable dicts), one per object, goal, repeat, model error and
     method. The methods of one (object, goal, repeat, model error) share a seed, so
     they meet the same imperfections; seeds come from :func:`task_seeds`.
 
     ``goals`` is ``"standard"`` (the four goals), ``"random:N"`` or a goal name
-    (``"goal-4"``, Table 3 with ``repeat``).
+    (``"goal-4"``, Table 3 with ``repeat``). ``hand`` names the true hand and
+    ``planner_hand`` the geometry the planner is told (:data:`HANDS`, or ``"same"``:
+    the true hand); starts and goals are chosen on the true hand.
     """
     from ihmkit.experiments._vf_episode import METHODS
+
+    _hand(hand)
+    if planner_hand != "same":
+        _hand(planner_hand)
 
     for m in methods:
         if m not in METHODS:
@@ -210,7 +250,7 @@ def vf_tasks(
             raise ConfigurationError(f"model error must lie in (-0.5, 1), got {e!r}")
     groups = []
     for spec in objects:
-        grasp = _grasp(spec)
+        grasp = _grasp(spec, 1.0, hand)
         start = standard_start(grasp)
         if goals == "standard":
             named = list(standard_goals(grasp, start).items())
@@ -253,16 +293,18 @@ def vf_tasks(
                     "keep_trajectory": bool(keep_trajectory),
                     "max_substep": SUBSTEP,
                     "options": dict(options or {}),
+                    "hand": hand,
+                    "planner_hand": hand if planner_hand == "same" else planner_hand,
                 }
             )
     return tasks
 
 
 @functools.lru_cache(maxsize=16)
-def _planner(spec: str, scale: float):
+def _planner(spec: str, scale: float, hand: str = "planner"):
     from ihmkit.experiments._vf_episode import planning_model_planner
 
-    return planning_model_planner(_grasp(spec, scale))
+    return planning_model_planner(_grasp(spec, scale, hand))
 
 
 def run_vf_task(task: dict[str, Any]) -> dict[str, Any]:
@@ -277,8 +319,12 @@ def run_vf_task(task: dict[str, Any]) -> dict[str, Any]:
 
     spec = task["object"]
     scale = 1.0 + float(task["model_error"])
-    truth = _grasp(spec)
-    model = _grasp(spec, scale) if scale != 1.0 else truth
+    hand_name = task.get("hand", TRUE_HAND)
+    plan_name = task.get("planner_hand", PLANNER_HAND)
+    truth = _grasp(spec, 1.0, hand_name)
+    method = task["method"]
+    # the object's size error is every method's; the hand's geometry error the planner's
+    model = _grasp(spec, scale, plan_name if method == "planner" else hand_name)
     start = FingerSpaceState(*task["start_state"][:2], int(task["start_state"][2]))
     goal_state = FingerSpaceState(*task["goal_state"][:2], int(task["goal_state"][2]))
     goal = truth.pose(goal_state, Finger.LEFT)
@@ -290,8 +336,8 @@ def run_vf_task(task: dict[str, Any]) -> dict[str, Any]:
             hand,
             model,
             goal,
-            task["method"],
-            planner=None if task["method"] == "servo" else _planner(spec, scale),
+            method,
+            planner=None if method == "servo" else _planner(spec, scale, plan_name),
             timeout=float(task["timeout"]),
             log_ticks=False,
             **task.get("options", {}),
@@ -307,6 +353,8 @@ def run_vf_task(task: dict[str, Any]) -> dict[str, Any]:
         repeat=task["repeat"],
         model_error=task["model_error"],
         seed=task["seed"],
+        hand=hand_name,
+        planner_hand=plan_name,
     )
     record["true_error_m"] = math.hypot(true_pose.x - goal.x, true_pose.y - goal.y)
     if task.get("keep_trajectory"):

@@ -39,6 +39,12 @@ class VFHand:
         inside the other finger's pad, m. None (the default) is the lab's model,
         which checks only the two contact corners; another corner may then lie a few
         mm inside the other pad (up to 3.1 mm for a 2 cm square on this hand).
+    pad_end : float or None
+        How far each pad reaches along its finger from the joint, m: where a simulated
+        object leaves the pad (:class:`~ihmkit.sim.plants.VFPlant`); the kinematics do
+        not use it. None (the default): 2 mm past the contact range's upper end. The
+        lab's executor gave its fingers 15 cm (``FINGER_END`` of ``Motion_plan.py`` in
+        the hand's public repository). At least the contact range's upper end.
     """
 
     palm_width: float = 0.05
@@ -47,6 +53,7 @@ class VFHand:
     theta_left_limits: tuple[float, float] = (0.0, math.radians(142.5))
     theta_right_limits: tuple[float, float] = (math.radians(37.5), math.pi)
     max_penetration: float | None = None
+    pad_end: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -74,6 +81,14 @@ class VFHand:
                 "max_penetration",
                 check_scalar("max_penetration", self.max_penetration, nonnegative=True),
             )
+        if self.pad_end is not None:
+            end = check_scalar("pad_end", self.pad_end, positive=True)
+            if end < self.contact_range[1]:
+                raise ConfigurationError(
+                    f"pad_end ({end!r} m) must reach at least the contact range's upper end "
+                    f"({self.contact_range[1]!r} m)"
+                )
+            object.__setattr__(self, "pad_end", end)
 
     @classmethod
     def servoing_prototype(cls) -> VFHand:

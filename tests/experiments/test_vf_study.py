@@ -7,6 +7,7 @@ import pytest
 from ihmkit.errors import ConfigurationError, ShapeError
 from ihmkit.experiments import (
     DEFAULT_OBJECTS,
+    VF_HANDS,
     object_from_spec,
     random_goals,
     run_sweep,
@@ -65,6 +66,32 @@ def test_tasks_share_a_seed_across_methods_only():
         vf_tasks(["square:0.025"], ["teleop"])
     with pytest.raises(ConfigurationError):
         vf_tasks(["square:0.025"], goals="some")
+
+
+def test_tasks_name_the_true_hand_and_the_planners():
+    (t,) = vf_tasks(["square:0.025"], ["planner"], "goal-1")
+    assert (t["hand"], t["planner_hand"]) == ("servoing", "planner")  # the lab's two
+    (t,) = vf_tasks(["square:0.025"], ["planner"], "goal-1", hand="planner", planner_hand="same")
+    assert (t["hand"], t["planner_hand"]) == ("planner", "planner")
+    for bad in ({"hand": "t42"}, {"planner_hand": "lab"}, {"hand": "same"}):
+        with pytest.raises(ConfigurationError, match="hand must be one of"):
+            vf_tasks(["square:0.025"], ["planner"], "goal-1", **bad)
+    assert VF_HANDS["servoing"].palm_width == pytest.approx(0.062)
+    assert VF_HANDS["planner"].palm_width == pytest.approx(0.05)
+
+
+def test_the_planner_told_the_other_hand_ends_further_from_the_goal():
+    """The feedforward sends the planner hand's angles to the servoing hand: the same
+    plan ends several mm further than when the planner is told the true hand."""
+    runs = {
+        told: run_vf_task(
+            vf_tasks(["square:0.025"], ["planner"], "goal-2", seed=3, planner_hand=told)[0]
+        )  # fmt: skip
+        for told in ("same", "planner")
+    }
+    assert runs["same"]["planner_hand"] == "servoing" == runs["same"]["hand"]
+    assert runs["planner"]["planner_hand"] == "planner"
+    assert runs["planner"]["true_error_m"] > runs["same"]["true_error_m"] + 0.004
 
 
 def test_random_goals_are_seeded_and_feasible():

@@ -60,6 +60,16 @@ def test_bad_palm_width_is_a_configuration_error():
         sliding_jacobian(P, "left", -0.05)
 
 
+def test_pad_end_reaches_the_contact_range_and_is_finite():
+    assert VFHand(pad_end=0.15).pad_end == 0.15
+    assert VFHand().pad_end is None
+    with pytest.raises(ConfigurationError, match="contact range's upper end"):
+        VFHand(pad_end=0.12)  # inside the 6.5-13 cm contact range
+    for bad in (float("nan"), -0.15, "long"):
+        with pytest.raises(ConfigurationError, match="pad_end"):
+            VFHand(pad_end=bad)
+
+
 def _unsolvable():
     g = VFGrasp(VFHand(contact_range=(0.01, 0.3)), SHAPES["square"])
     return g.finger_angles(FingerSpaceState(0.02, 0.25, 0))

@@ -31,8 +31,9 @@ as the controller commands it - and the other, pushing in current mode (or unpow
 velocity through the seam (:class:`~ihmkit.sim.ImposedMotion`). A driver the object
 jams is imposed back where it was (it reads zero velocity). When both fingers are in a
 position mode, the one that moved more drives. When the object would leave the
-fingers, pass a finger's limit or leave a pad (its contact corner more than 2 mm past
-the hand's contact range, whose ends are the planner's limits), :meth:`VFPlant.step`
+fingers, pass a finger's limit or leave a pad (its contact corner more than 2 mm below
+the hand's contact range, whose ends are the planner's limits, or past the pad's end,
+:attr:`~ihmkit.kinematics.VFHand.pad_end`, by default 2 mm above it), :meth:`VFPlant.step`
 raises :class:`~ihmkit.errors.GraspLostError` with the reason and refuses every later
 step, so the plant never continues from an impossible state.
 
@@ -160,7 +161,8 @@ class VFPlant:
         self._rng = random.Random(seed)
         hand = grasp.hand
         self._w, self._fw = hand.palm_width, hand.pad_thickness
-        self._range = hand.contact_range
+        lo, hi = hand.contact_range  # the pads: from 2 mm below it to pad_end (or 2 mm above)
+        self._pads = (lo - _PAD_MARGIN, hi + _PAD_MARGIN if hand.pad_end is None else hand.pad_end)
         self._lim_l, self._lim_r = hand.theta_left_limits, hand.theta_right_limits
         self._off_l, self._off_r = imp.calibration_offsets
         self._corner = imp.corner_contact
@@ -282,13 +284,13 @@ class VFPlant:
         return None
 
     def _check(self, th_l: float, th_r: float, distances) -> str | None:
-        (a, b), (c, d), (lo, hi) = self._lim_l, self._lim_r, self._range
+        (a, b), (c, d), (lo, hi) = self._lim_l, self._lim_r, self._pads
         dl, dr = distances
         if (
             a - _EPS <= th_l <= b + _EPS
             and c - _EPS <= th_r <= d + _EPS
-            and lo - _PAD_MARGIN <= dl <= hi + _PAD_MARGIN
-            and lo - _PAD_MARGIN <= dr <= hi + _PAD_MARGIN
+            and lo <= dl <= hi
+            and lo <= dr <= hi
         ):
             return None
         for side, th, (lo, hi) in (("left", th_l, self._lim_l), ("right", th_r, self._lim_r)):
@@ -297,8 +299,7 @@ class VFPlant:
                     f"the {side} finger would pass its limit: {math.degrees(th):.2f} deg "
                     f"outside [{math.degrees(lo):g}, {math.degrees(hi):g}] deg"
                 )
-        lo, hi = self._range
-        lo, hi = lo - _PAD_MARGIN, hi + _PAD_MARGIN
+        lo, hi = self._pads
         for side, d in zip(("left", "right"), distances, strict=True):
             if not lo <= d <= hi:
                 return (

@@ -226,6 +226,27 @@ def test_lost_grasp_raises_with_a_reason_and_the_plant_stops():
         hand.pose_source.latest(max_age=0.2)  # the camera sees no object any more
 
 
+@pytest.mark.parametrize("pad_end", [None, 0.135, 0.15])
+def test_the_object_leaves_a_pad_at_its_end(pad_end):
+    """Sliding up the right pad: lost 2 mm past the contact range by default, at
+    ``pad_end`` when the hand gives one, and never before."""
+    grasp = VFGrasp(VFHand(pad_end=pad_end), Polygon.square(0.02))
+    end = SQUARE.hand.contact_range[1] + 0.002 if pad_end is None else pad_end
+    hand = _slide_hand(grasp, FingerSpaceState(0.11, 0.11, 0))
+    plant, highest = hand.plant, 0.0
+    try:
+        for _ in range(60):  # the left finger holds and opens: the object climbs the right pad
+            _drive(hand, "left", min(plant.finger_angles[0] + 0.02, 2.48), 0.3)
+            highest = max(highest, plant.state.d_right)
+    except GraspLostError as e:
+        assert pad_end != 0.15
+        assert f"{end * 1000:.0f}] mm" in str(e) and "right pad" in str(e)
+        assert end - 0.002 < highest <= end
+    else:  # 15 cm pads: the left finger's limit comes first, the object still held
+        assert pad_end == 0.15 and plant.lost is None
+        assert 0.145 < highest <= 0.15
+
+
 def test_grasp_lost_past_a_finger_limit():
     hand = _slide_hand(driver=Finger.RIGHT)  # the left (holding) finger must follow
     plant = hand.plant
