@@ -56,15 +56,11 @@ from ihmkit.experiments._t42_study import (
     run_t42_task,
     t42_tasks,
 )
-from ihmkit.experiments._vf_control import VFControlOptions
-from ihmkit.experiments._vf_episode import (
-    METHODS,
-    REASONS,
-    VFEpisodeResult,
-    planning_model_planner,
-    run_vf_episode,
-)
+from ihmkit.experiments._vf_episode import METHODS, REASONS, run_vf_episode
+from ihmkit.experiments._vf_options import VFControlOptions
 from ihmkit.experiments._vf_plot import plot_vf_episode
+from ihmkit.experiments._vf_result import VFEpisodeResult
+from ihmkit.experiments._vf_setup import planning_model_planner
 from ihmkit.experiments._vf_study import (
     DEFAULT_OBJECTS,
     object_from_spec,

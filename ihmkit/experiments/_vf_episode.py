@@ -3,20 +3,19 @@
 :func:`run_vf_episode` measures the start, refuses an unreachable goal before any
 motion, runs the chosen controller through :func:`ihmkit.hw.loop.run_loop` (watchdog on
 the camera, the end policy applied however the run ends, the run log) and returns a
-:class:`VFEpisodeResult` with the paper's metrics. The hand is anything with ``bus``,
-``friction_board``, ``pose_source``, ``clock`` and ``sleep``:
-:class:`ihmkit.sim.SimulatedHand` with any plant, or a real hand's devices.
+:class:`~ihmkit.experiments._vf_result.VFEpisodeResult` with the paper's metrics. The
+hand is anything with ``bus``, ``friction_board``, ``pose_source``, ``clock`` and
+``sleep``: :class:`ihmkit.sim.SimulatedHand` with any plant, or a real hand's devices.
+What is settled before any motion (goal, options, planner, controller) is in
+:mod:`ihmkit.experiments._vf_setup`; the result and its builders in
+:mod:`ihmkit.experiments._vf_result`.
 """
 
 from __future__ import annotations
 
 import contextlib
-import math
 import os
-from dataclasses import dataclass, field, fields, replace
 from typing import Any
-
-import numpy as np
 
 from ihmkit._validation import check_scalar
 from ihmkit.errors import (
@@ -29,147 +28,25 @@ from ihmkit.errors import (
     NoPathError,
     StaleFeedbackError,
 )
-from ihmkit.experiments._vf_control import (
-    Command,
-    FeedforwardController,
-    HybridController,
-    ServoController,
-    VFControlOptions,
-    snap_to_lattice,
-)
 from ihmkit.experiments._vf_io import VFHandIO, check_vf_hand, hand_sleep
+from ihmkit.experiments._vf_options import Command, VFControlOptions
+from ihmkit.experiments._vf_result import VFEpisodeResult, episode_result, refused_result
+from ihmkit.experiments._vf_setup import (
+    control_options,
+    goal_of,
+    make_controller,
+    planning_model_planner,
+)
 from ihmkit.hw.loop import run_loop
 from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog
 from ihmkit.kinematics import VFGrasp
-from ihmkit.servo import measured_state, nearest_state, turn_directions, turn_location
-from ihmkit.state import Finger, FingerSpaceState, FrictionMode, Pose2D, wrap_angle
+from ihmkit.servo import measured_state
+from ihmkit.state import Finger, FrictionMode, Pose2D
 
 __all__ = ["METHODS", "REASONS", "VFEpisodeResult", "planning_model_planner", "run_vf_episode"]
 
 METHODS = ("planner", "servo", "hybrid")
 REASONS = ("reached", "completed", "timeout", "lost_grasp", "unreachable", "fault")
-_GOAL_MATCH = 0.01  # m: a goal pose this close to one of the model's grasps is that grasp
-_PATH_DEADBAND = 0.001  # m: camera noise is not path (see VFEpisodeResult.path_length_m)
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class VFEpisodeResult:
-    """The outcome of one episode, with the VF paper's metrics (Tables 1-4).
-
-    Parameters
-    ----------
-    method : str
-        ``"planner"`` (feedforward), ``"servo"`` or ``"hybrid"``.
-    reached : bool
-        The measured position ended within the tolerance, on the goal's face.
-    reason : str
-        ``reached``; ``completed`` (the feedforward plan ran to its end, outside the
-        tolerance); ``timeout``; ``lost_grasp``; ``unreachable`` (refused before any
-        motion); ``fault`` (a device fault, stale camera, unconfirmed switch, ...).
-    message : str
-        What happened, for a reason other than ``reached``.
-    error_m : float or None
-        Final position error, m, from the mean of five camera poses taken after the
-        hand has held still for ``settle`` s (as the paper measured it; the last ticks'
-        poses when the camera no longer answers); None when no pose was measured.
-    orientation_error_rad : float or None
-        Final orientation error of the same poses, rad.
-    face_reached : bool
-        The object ended on the goal's face (the paper's discrete rotation reference).
-    switches : int
-        Friction-mode changes after the first mode (the paper's switching actions).
-    path_length_m : float
-        Length of the measured object path, m, accumulated in steps of at least 1 mm so
-        that camera noise does not count as motion.
-    time_s : float
-        Episode time from the first command to the end, s of the hand's clock.
-    replans : int
-        Hybrid: times it planned again from the measured state.
-    trajectory : ndarray, shape (n, 4)
-        Measured ``[t, x, y, theta]`` at every tick (s, m, m, rad).
-    planned : ndarray, shape (p, 3)
-        The first plan's poses ``[x, y, theta]`` (empty for visual servoing).
-    via_points : ndarray, shape (v, 3)
-        The first plan's via-point poses.
-    start, goal : Pose2D
-        Measured start pose and goal pose.
-    start_state, goal_state : FingerSpaceState or None
-        Both in finger space, with the model.
-    ticks : int
-        Control ticks run.
-    """
-
-    method: str
-    reached: bool
-    reason: str
-    message: str
-    error_m: float | None
-    orientation_error_rad: float | None
-    face_reached: bool
-    switches: int
-    path_length_m: float
-    time_s: float
-    replans: int
-    trajectory: np.ndarray
-    planned: np.ndarray
-    via_points: np.ndarray
-    start: Pose2D | None
-    goal: Pose2D | None
-    start_state: FingerSpaceState | None
-    goal_state: FingerSpaceState | None
-    ticks: int
-    extra: dict = field(default_factory=dict)
-
-    def to_record(self) -> dict[str, Any]:
-        """The JSON-ready run record of ``ihmkit experiment vf --json`` (no trajectory)."""
-        out: dict[str, Any] = {}
-        for f in fields(self):
-            if f.name in ("trajectory", "planned", "via_points", "extra"):
-                continue
-            v = getattr(self, f.name)
-            if isinstance(v, Pose2D):
-                v = [v.x, v.y, v.theta]
-            elif isinstance(v, FingerSpaceState):
-                v = [v.d_left, v.d_right, v.face]
-            out[f.name] = v
-        out.update(self.extra)
-        return out
-
-
-def _goal_of(model: VFGrasp, goal) -> tuple[FingerSpaceState, Pose2D]:
-    if isinstance(goal, FingerSpaceState):
-        for side in Finger:
-            if model.is_feasible(goal, side):
-                return goal, model.pose(goal, side)
-        reasons = "; ".join(f"{s.value}: {model.violation(goal, s)}" for s in Finger)
-        raise InfeasibleStateError(f"goal {goal} is outside the model's workspace ({reasons})")
-    if isinstance(goal, Pose2D):
-        for side in Finger:
-            with contextlib.suppress(InfeasibleStateError):
-                return model.finger_state(goal, side, tol=1e-4), goal
-        # not exactly a grasp of the model (its object is not the real one): the model's
-        # state nearest to it, if it is near
-        state, dist = nearest_state(model, goal)
-        if dist > _GOAL_MATCH:
-            raise InfeasibleStateError(
-                f"goal {goal} is {dist * 100:.1f} cm from any grasp of the model "
-                f"{model.polygon.name} (at most {_GOAL_MATCH * 100:g} cm)"
-            )
-        return state, goal
-    raise ConfigurationError(f"goal must be a Pose2D or a FingerSpaceState, got {goal!r}")
-
-
-def _path_length(xy: np.ndarray) -> float:
-    total, anchor = 0.0, None
-    for p in xy:
-        if anchor is None:
-            anchor = p
-            continue
-        d = float(np.hypot(*(p - anchor)))
-        if d >= _PATH_DEADBAND:
-            total += d
-            anchor = p
-    return total
 
 
 def _open_log(log) -> tuple[RunLog | None, bool]:
@@ -274,16 +151,7 @@ def run_vf_episode(
     if not isinstance(model, VFGrasp):
         raise ConfigurationError(f"model must be a VFGrasp, got {model!r}")
     check_vf_hand(hand)
-    if options is not None and not isinstance(options, VFControlOptions):
-        raise ConfigurationError(
-            f"options must be a VFControlOptions (single ones may be keywords), got {options!r}"
-        )
-    opts = options if options is not None else VFControlOptions()
-    if control:
-        unknown = sorted(set(control) - {f.name for f in fields(VFControlOptions)})
-        if unknown:
-            raise ConfigurationError(f"unknown options {unknown}")
-        opts = replace(opts, **control)
+    opts = control_options(options, control)
     rate_hz = check_scalar("rate_hz", rate_hz, positive=True)
     timeout = check_scalar("timeout", timeout, positive=True)
     max_pose_age = check_scalar("max_pose_age", max_pose_age, positive=True)
@@ -344,16 +212,18 @@ def run_vf_episode(
         )
         # -- the goal and the start, before any motion ----------------------------------
         try:
-            goal_state, goal_pose = _goal_of(model, goal)
+            goal_state, goal_pose = goal_of(model, goal)
         except InfeasibleStateError as err:
-            return _refused(method, str(err), write, goal if isinstance(goal, Pose2D) else None)
+            return refused_result(
+                method, str(err), write, goal if isinstance(goal, Pose2D) else None
+            )
         try:
             m0 = _first_measurement(io, sleep, start_wait)
             surfaces = hand.friction_board.read_friction()
         except IhmkitError as err:
             message = f"{type(err).__name__}: {err}"
             write({"event": "fault", "message": message})
-            result = _refused(method, message, write, goal_pose, reason="fault")
+            result = refused_result(method, message, write, goal_pose, reason="fault")
             return result
         holding = FrictionMode(surfaces[Finger.LEFT], surfaces[Finger.RIGHT]).holding_finger
         flat = Finger.LEFT if holding is None else holding
@@ -361,12 +231,14 @@ def run_vf_episode(
         start_state = measured_state(model, m0.pose, m0.theta_left, m0.theta_right, flat)
         write({"event": "start", "pose": start_pose, "state": start_state, "goal_pose": goal_pose})
         try:
-            controller = _controller(
+            controller = make_controller(
                 method, model, goal_state, goal_pose, opts, dt, start_state, planner, epsilon,
                 beta, plan_margin,
             )  # fmt: skip
         except (NoPathError, InfeasibleStateError) as err:
-            return _refused(method, str(err), write, goal_pose, start_pose, start_state, goal_state)
+            return refused_result(
+                method, str(err), write, goal_pose, start_pose, start_state, goal_state
+            )
         info["controller"] = controller
         info["plan"] = getattr(controller, "plan", None)
         t_start = float(clock())
@@ -445,9 +317,9 @@ def run_vf_episode(
         final = _settled_poses(io, sleep, settle) if info["reason"] != "fault" else []
         if final:
             write({"event": "final", "poses": final})
-        result = _result(
+        result = episode_result(
             method, info, traj, model, goal_pose, goal_state, start_pose, start_state,
-            time_s, io, ticks, opts, final,
+            time_s, io, ticks, final,
         )  # fmt: skip
         write({"event": "result", **result.to_record()})
         return result
@@ -455,51 +327,6 @@ def run_vf_episode(
         if owned and run_log is not None:
             with contextlib.suppress(Exception):
                 run_log.close()
-
-
-def planning_model_planner(model: VFGrasp, margin: float = 0.003):
-    """A :class:`~ihmkit.search.VFPlanner` on the model with the workspace shrunk by
-    ``margin``: contacts ``margin`` m inside the contact range and the finger limits
-    ``margin / 0.1 m`` rad (at least 3 deg) inside theirs, so that a plan never runs
-    along the very edge where a hand that is not the model loses the object."""
-    from dataclasses import replace as _replace
-
-    from ihmkit.search import VFPlanner
-
-    margin = check_scalar("plan_margin", margin, nonnegative=True)
-    h = model.hand
-    lo, hi = h.contact_range
-    dth = max(margin / 0.1, math.radians(3.0))
-    inner = _replace(
-        h,
-        contact_range=(lo + margin, hi - margin),
-        theta_left_limits=(h.theta_left_limits[0], h.theta_left_limits[1] - dth),
-        theta_right_limits=(h.theta_right_limits[0] + dth, h.theta_right_limits[1]),
-    )
-    return VFPlanner(VFGrasp(inner, model.polygon), snap_rotations=True)
-
-
-def _controller(method, model, goal_state, goal_pose, opts, dt, start, planner, eps, beta,
-                plan_margin):  # fmt: skip
-    """Build the method's controller; raises NoPathError/InfeasibleStateError if the goal
-    is unreachable from the measured start."""
-    if method == "servo":
-        face = start.face
-        for turn in turn_directions(model.n_faces, face, goal_state.face):
-            # one location per face on the way: raises when a turn is nowhere feasible
-            loc = turn_location(
-                model, FingerSpaceState(start.d_left, start.d_right, face), turn, margin=0.0
-            )
-            face = (face - 1) % model.n_faces if turn.value == "cw" else (face + 1) % model.n_faces
-            del loc
-        return ServoController(model, goal_state, goal_pose, opts, dt)
-    if planner is None:
-        planner = planning_model_planner(model, plan_margin)
-    snapped_goal = snap_to_lattice(planner, goal_state)
-    plan = planner.plan(snap_to_lattice(planner, start), snapped_goal, epsilon=eps, beta=beta)
-    if method == "planner":
-        return FeedforwardController(model, goal_state, goal_pose, opts, dt, plan)
-    return HybridController(model, goal_state, goal_pose, opts, dt, plan, planner)
 
 
 def _first_measurement(io: VFHandIO, sleep, wait: float):
@@ -513,19 +340,6 @@ def _first_measurement(io: VFHandIO, sleep, wait: float):
             if float(io.clock()) >= deadline:
                 raise
             sleep(0.01)
-
-
-def _refused(method, message, write, goal_pose=None, start=None, start_state=None,
-             goal_state=None, reason="unreachable"):  # fmt: skip
-    result = VFEpisodeResult(
-        method=method, reached=False, reason=reason, message=message, error_m=None,
-        orientation_error_rad=None, face_reached=False, switches=0, path_length_m=0.0,
-        time_s=0.0, replans=0, trajectory=np.zeros((0, 4)), planned=np.zeros((0, 3)),
-        via_points=np.zeros((0, 3)), start=start, goal=goal_pose, start_state=start_state,
-        goal_state=goal_state, ticks=0,
-    )  # fmt: skip
-    write({"event": "result", **result.to_record()})
-    return result
 
 
 def _settled_poses(io: VFHandIO, sleep, settle: float, frames: int = 5) -> list:
@@ -544,63 +358,3 @@ def _settled_poses(io: VFHandIO, sleep, settle: float, frames: int = 5) -> list:
     except Exception:  # noqa: BLE001 - a dead camera after the run: use the run's poses
         return []
     return out
-
-
-def _result(method, info, traj, model, goal_pose, goal_state, start_pose, start_state,
-            time_s, io, ticks, opts, final=()) -> VFEpisodeResult:  # fmt: skip
-    arr = np.array(traj, dtype=float).reshape(-1, 4)
-    error = orient = None
-    face_ok = False
-    if len(arr) and goal_pose is not None:
-        tail = np.array(final, float) if len(final) else arr[-max(1, min(len(arr), 5)) :]
-        x, y = float(tail[:, 1].mean()), float(tail[:, 2].mean())
-        th = float(np.angle(np.exp(1j * tail[:, 3]).mean()))
-        error = math.hypot(x - goal_pose.x, y - goal_pose.y)
-        orient = abs(wrap_angle(th - goal_pose.theta))
-        last = io.last
-        if last is not None:
-            with contextlib.suppress(InfeasibleStateError):
-                flat = (
-                    Finger.LEFT
-                    if io.mode is None or io.mode.holding_finger is None
-                    else (io.mode.holding_finger)
-                )
-                st = measured_state(model, last.pose, last.theta_left, last.theta_right, flat)
-                face_ok = st.face == goal_state.face
-    reason = info["reason"]
-    reached = reason == "reached"
-    plan = info["plan"]
-    controller = info["controller"]
-    planned = np.array([p.as_array() for p in plan.poses]) if plan is not None else np.zeros((0, 3))
-    vias = (
-        np.array([v.pose.as_array() for v in plan.via_points]).reshape(-1, 3)
-        if plan is not None
-        else np.zeros((0, 3))
-    )
-    extra = {"reseats": io.reseats}
-    if plan is not None:
-        extra["plan_steps"] = len(plan.actions)
-        extra["plan_switches"] = plan.switches
-        extra["plan_path_length_m"] = plan.path_length_m
-    return VFEpisodeResult(
-        method=method,
-        reached=reached,
-        reason=reason,
-        message=info["message"],
-        error_m=error,
-        orientation_error_rad=orient,
-        face_reached=face_ok,
-        switches=io.switches,
-        path_length_m=_path_length(arr[:, 1:3]) if len(arr) else 0.0,
-        time_s=time_s,
-        replans=getattr(controller, "replans", 0),
-        trajectory=arr,
-        planned=planned,
-        via_points=vias,
-        start=start_pose,
-        goal=goal_pose,
-        start_state=start_state,
-        goal_state=goal_state,
-        ticks=ticks,
-        extra=extra,
-    )

@@ -6,7 +6,7 @@ from dataclasses import replace
 import pytest
 
 from ihmkit.experiments import run_vf_episode, standard_goals, standard_start
-from ihmkit.experiments._vf_control import slide_ratio
+from ihmkit.experiments._vf_sliding import slide_ratio
 from ihmkit.hw.safety import read_run_log
 from ihmkit.kinematics import Polygon, VFGrasp, VFHand
 from ihmkit.sim import vf_sim_hand
