@@ -15,7 +15,7 @@ import time
 import pytest
 
 from ihmkit.experiments import run_vf_episode, standard_goals, standard_start
-from ihmkit.experiments._vf_study import SUBSTEP, _grasp, _planner
+from ihmkit.experiments._vf_study import PLANNER_HAND, SUBSTEP, TRUE_HAND, _grasp, _planner
 from ihmkit.sim import vf_sim_hand
 from ihmkit.state import Finger
 
@@ -25,16 +25,17 @@ SPEC = "square:0.025"
 @pytest.mark.parametrize("method", ["planner", "servo", "hybrid"])
 @pytest.mark.benchmark(group="vf-episode")
 def test_episode_sim_seconds_per_wall_second(benchmark, method):
-    grasp = _grasp(SPEC)
+    grasp = _grasp(SPEC, 1.0, TRUE_HAND)  # the study's hands: truth, and the planner's
+    model = _grasp(SPEC, 1.0, PLANNER_HAND) if method == "planner" else grasp
     start = standard_start(grasp)
     goal = grasp.pose(standard_goals(grasp, start)["goal-2"], Finger.LEFT)
-    planner = None if method == "servo" else _planner(SPEC, 1.0)
+    planner = None if method == "servo" else _planner(SPEC, 1.0, PLANNER_HAND)
     sims, walls = [], []
 
     def episode():
         hand = vf_sim_hand(grasp, start, seed=2, max_substep=SUBSTEP)
         t0 = time.perf_counter()
-        result = run_vf_episode(hand, grasp, goal, method, planner=planner, log_ticks=False)
+        result = run_vf_episode(hand, model, goal, method, planner=planner, log_ticks=False)
         walls.append(time.perf_counter() - t0)
         sims.append(result.time_s)
         return result
