@@ -41,15 +41,22 @@ __all__ = [
 T42_CASES = ("regulation", "tracking", "adaptive")
 
 SET_POINTS_XY = (
-    (0, 0), (22, 0), (22, 10), (-22, 10), (-22, 0), (0, -4), (30, 4), (45, 15), (-45, 15),
-    (-35, 16),
+    (0, 0), (27, 0), (27, 12), (-27, 12), (-27, 0), (0, -5), (36, 5), (54, 18), (-54, 18),
+    (-42, 19),
 )  # fmt: skip
-"""Fig. 6a in this plant: ``(du, dv)`` px from SP 1 (v towards the palm). Every cylinder
-must reach them (as in the paper), so they lie in the workspace of the largest, the
-narrowest (mapped by :func:`~ihmkit.sim.t42_gain_map`): an arc about 61 px either side of
-SP 1 near its v, 48 px at 20 px towards the palm (the medium cylinder's: 78 and 72 px).
-SPs 8-10 sit at about three quarters of it, past where the releasing finger's proximal
-joint comes to rest on its stop and ``K_x`` falls from about 38 to 6-25 mm/rad."""
+"""Fig. 6a in this plant: ``(du, dv)`` px from SP 1 (v towards the palm). The pattern of
+this study's first layout (SPs 8 and 9 at 90 px either side, 30 px towards the palm),
+scaled by 0.6. Every cylinder must reach them (as in the paper), so the scale is set by
+the largest, whose workspace is the narrowest: with Eq. (16) the 4 cm cylinder holds set
+points out to about 65 px either side of SP 1 at 15-18 px towards the palm and loses the
+grasp beyond about 68 px; the pattern scaled by 0.65 was reached by every cylinder on 8
+seeds, by 0.7 not. 0.6 keeps a step of margin: SPs 8-10 sit at about 85 % of the 4 cm
+cylinder's reach and 70 % of the medium's (about 75 px), far past where the releasing
+finger's proximal joint comes to rest on its stop (20-26 px out; ``K_x`` falls from
+about 38 to 6-25 mm/rad). There the PMP model probed at SP 1 turns the image motion by
+about 20-25 deg on average over the directions (up to about 50 deg), against 2-5 deg
+within 20 px of SP 1 (finite differences of the plant, :func:`~ihmkit.sim.t42_gain_map`).
+"""
 
 SET_POINTS_XTHETA = ((-40, 6.0), (-40, 10.0), (40, -6.0), (40, -10.0))
 """Fig. 6b, green lines: ``(du px, alpha deg)`` (image angle, clockwise positive)."""
