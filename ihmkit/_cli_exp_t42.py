@@ -179,4 +179,29 @@ def _print_tables(runs: list[dict[str, Any]]) -> None:
             shorter = sum(a["travel_px"] < b["travel_px"] for a, b in pairs)
             print(f"paired (the same hand both ways): adaptation faster in {faster}/{len(pairs)},"
                   f" shorter in {shorter}/{len(pairs)}")  # fmt: skip
+        _print_per_set_point(adapt)
         print()
+
+
+def _per_set_point(runs: list[dict[str, Any]], key: str) -> list[float | None]:
+    """The mean of ``key`` at each set point over ``runs`` (None where no run has one)."""
+    n = max((len(r.get("set_points", [])) for r in runs), default=0)
+    out: list[float | None] = []
+    for k in range(n):
+        vals = [r["set_points"][k].get(key) for r in runs if len(r.get("set_points", [])) > k]
+        vals = [v for v in vals if v is not None]
+        out.append(sum(vals) / len(vals) if vals else None)
+    return out
+
+
+def _print_per_set_point(adapt: list[dict[str, Any]]) -> None:
+    """Per set point, each method's mean time and heading error (where adaptation acts)."""
+    for flag in (False, True):
+        runs = [r for r in adapt if r.get("adaptive") is flag and r.get("set_points")]
+        if not runs:
+            continue
+        name = "adaptive" if flag else "Eq. (16)"
+        times = " ".join(_fmt(v) for v in _per_set_point(runs, "time_s"))
+        heads = " ".join(_fmt(v, ".0f") for v in _per_set_point(runs, "heading_deg"))
+        print(f"  {name:9} per set point: time s {times}")
+        print(f"  {'':9}                heading deg {heads}")

@@ -56,15 +56,21 @@ def test_experiment_t42_rejects_unknown_names(capsys):
 def test_adaptation_table_pairs_the_trials(capsys):
     from ihmkit._cli_exp_t42 import _print_tables
 
-    def run(adaptive, trial, time_s, travel):
+    def run(adaptive, trial, time_s, travel, heading=(None, 20.0)):
+        sps = [{"index": k + 1, "reached": True, "time_s": time_s / 2, "heading_deg": h}
+               for k, h in enumerate(heading)]  # fmt: skip
         return {"object": "cylinder-3cm", "case": "adaptive", "adaptive": adaptive,
                 "trial": trial, "time_s": time_s, "travel_px": travel, "reached_all": True,
-                "reason": "reached_all"}  # fmt: skip
+                "reason": "reached_all", "set_points": sps}  # fmt: skip
 
-    runs = [run(False, 1, 60.0, 520.0), run(False, 2, 58.0, 521.0),
-            run(True, 1, 59.0, 515.0), run(True, 2, 58.5, 514.0)]  # fmt: skip
+    runs = [run(False, 1, 60.0, 520.0), run(False, 2, 58.0, 521.0, (None, 30.0)),
+            run(True, 1, 59.0, 515.0, (None, 4.0)),
+            run(True, 2, 58.5, 514.0, (None, None))]  # fmt: skip
     _print_tables(runs)
     out = capsys.readouterr().out
+    # per set point: mean times, and headings over the runs that have one
+    assert "Eq. (16)  per set point: time s 29.5 29.5" in out
+    assert "heading deg - 25" in out and "heading deg - 4" in out
     assert "59.0 +- 1.0" in out and "58.8 +- 0.2" in out  # means and population stds
     assert "faster in 1/2, shorter in 2/2" in out
     assert "63.8 / 540.2" in out and "81.4 / 672.3" in out

@@ -351,9 +351,11 @@ def run_t42_episode(
                         state["since"] = now
                     if now - state["since"] >= hold_s:
                         k = state["k"]
-                        seg = _segment(traj_t, traj_s, state["sp_start"], now, idx)
+                        travel, heading = _segment(traj_t, traj_s, state["sp_start"], now,
+                                                   idx, targets[k])  # fmt: skip
                         results.append(SetPointResult(k + 1, targets[k], True,
-                                                      now - state["sp_start"], seg))  # fmt: skip
+                                                      now - state["sp_start"], travel,
+                                                      heading))  # fmt: skip
                         state["k"] = k + 1
                         state["since"] = None
                         state["sp_start"] = now
@@ -408,8 +410,9 @@ def run_t42_episode(
         k = state["k"]
         if k < len(targets):
             end = float(times[-1]) if len(times) else state["sp_start"]
-            seg = _segment(traj_t, traj_s, state["sp_start"], end, idx)
-            results.append(SetPointResult(k + 1, targets[k], False, end - state["sp_start"], seg))
+            travel, heading = _segment(traj_t, traj_s, state["sp_start"], end, idx, targets[k])
+            results.append(SetPointResult(k + 1, targets[k], False, end - state["sp_start"],
+                                          travel, heading))  # fmt: skip
     reg_start = state["reg_start"]
     end_t = float(times[-1]) if len(times) else t0
     if not tracking and reason == "reached_all":

@@ -73,13 +73,20 @@ class TrackingReference:
 
 @dataclass(frozen=True, slots=True)
 class SetPointResult:
-    """One set point of a regulation episode."""
+    """One set point of a regulation episode.
+
+    ``time_s``: from the set point's start to its acceptance (or the end); ``travel_px``:
+    the object's image travel over it (:func:`_travel`); ``heading_deg``: the mean angle
+    between the object's image motion and the line to the set point (:func:`_heading`),
+    deg, None for a projection with one image axis or no motion away from the set point.
+    """
 
     index: int
     target: tuple[float, float]
     reached: bool
     time_s: float
     travel_px: float
+    heading_deg: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,12 +128,14 @@ class T42EpisodeResult:
             "reason": self.reason,
             "message": self.message,
             "set_points_reached": sum(sp.reached for sp in self.set_points),
+            "mean_heading_deg": _mean_heading(self.set_points),
             "set_points": [
                 {
                     "index": sp.index,
                     "reached": sp.reached,
                     "time_s": sp.time_s,
                     "travel_px": sp.travel_px,
+                    "heading_deg": sp.heading_deg,
                 }  # fmt: skip
                 for sp in self.set_points
             ],
@@ -143,21 +152,89 @@ class T42EpisodeResult:
         }
 
 
+_CHORD_FRAMES = 15  # 2 Hz at the camera's 30 fps
+_HEADING_MIN_PX = 6.0  # twice the paper's 3 px acceptance tolerance
+
+
+def _path(feats, components) -> np.ndarray:
+    """The measured path at 2 Hz: the first point, means of 15 frames, the last point."""
+    pts = feats[:, components]
+    n = max(1, len(pts) // _CHORD_FRAMES)
+    means = [pts[i * _CHORD_FRAMES : (i + 1) * _CHORD_FRAMES].mean(axis=0) for i in range(n)]
+    if len(pts) > n * _CHORD_FRAMES:
+        means.append(pts[n * _CHORD_FRAMES :].mean(axis=0))
+    return np.vstack([pts[:1], np.array(means), pts[-1:]])
+
+
 def _travel(times, feats, components) -> float:
     """Image travel along the measured path at 2 Hz (means of 15 frames at 30 fps)."""
     if len(times) < 2:
         return 0.0
-    pts = feats[:, components]
-    n = max(1, len(pts) // 15)
-    means = np.array([pts[i * 15 : (i + 1) * 15].mean(axis=0) for i in range(n)])
-    if len(pts) > n * 15:
-        means = np.vstack([means, pts[n * 15 :].mean(axis=0)])
-    means = np.vstack([pts[:1], means, pts[-1:]])
-    return float(np.sum(np.linalg.norm(np.diff(means, axis=0), axis=1)))
+    return float(np.sum(np.linalg.norm(np.diff(_path(feats, components), axis=0), axis=1)))
 
 
-def _segment(traj_t, traj_s, t_from: float, t_to: float, idx) -> float:
+def _heading(times, feats, target, components) -> float | None:
+    """Mean angle between the image motion and the line to the set point, deg.
+
+    Along the 2 Hz path of :func:`_travel`, each chord's angle to the line from its
+    midpoint to ``target`` (0: straight at the set point, 90: around it), weighted by the
+    chord's length. (From the midpoint, a chord of a circle about the set point reads
+    90 deg and one of a logarithmic spiral nearly its constant angle; from the chord's
+    start, the spiral of Eq. (16) at 0.6 /s with 35 deg reads about 30.) Chords whose
+    midpoint is within 6 px of the set point (twice the paper's 3 px tolerance) are left
+    out: there the motion's direction is mostly camera noise and servo steps. A heading
+    error ``a`` held all the way in lengthens the path by ``1 / cos a`` (the logarithmic
+    spiral) and slows the error's decay under Eq. (16) by ``cos a``.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+        Frame times, s.
+    feats : array_like, shape (n, 3)
+        Features ``(u, v, alpha)`` px, px, rad.
+    target : tuple of float
+        The set point's two features, in the order of ``components``.
+    components : sequence of int
+        The projection's two feature components.
+
+    Returns
+    -------
+    float or None
+        None when ``components`` has fewer than two image axes (``x-theta``,
+        ``y-theta``) or no chord's midpoint is farther than 6 px from the set point.
+    """
+    image = [k for k, i in enumerate(components) if i < 2]
+    if len(image) != 2 or len(times) < 2:
+        return None
+    pts = _path(np.asarray(feats, dtype=float), [components[k] for k in image])
+    goal = np.array([target[k] for k in image], dtype=float)
+    chords = np.diff(pts, axis=0)
+    to_goal = goal - 0.5 * (pts[:-1] + pts[1:])
+    length = np.linalg.norm(chords, axis=1)
+    dist = np.linalg.norm(to_goal, axis=1)
+    keep = (dist > _HEADING_MIN_PX) & (length > 0.0)
+    if not np.any(keep):
+        return None
+    cos = np.sum(chords[keep] * to_goal[keep], axis=1) / (length[keep] * dist[keep])
+    angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return float(np.sum(angle * length[keep]) / np.sum(length[keep]))
+
+
+def _mean_heading(results) -> float | None:
+    """The set points' headings (:func:`_heading`) weighted by their travel, deg (or None)."""
+    pairs = [(r.heading_deg, r.travel_px) for r in results if r.heading_deg is not None]
+    weight = sum(w for _, w in pairs)
+    if not pairs or weight <= 0.0:
+        return None
+    return float(sum(h * w for h, w in pairs) / weight)
+
+
+def _segment(traj_t, traj_s, t_from: float, t_to: float, idx, target=None):
+    """Travel (:func:`_travel`) and heading (:func:`_heading`, None without ``target``) of
+    the frames from ``t_from`` to ``t_to``, s."""
     times = np.array(traj_t)
     feats = np.array(traj_s).reshape(-1, 3)
     sel = (times >= t_from - 1e-9) & (times <= t_to + 1e-9)
-    return _travel(times[sel], feats[sel], [i for i in idx if i < 2] or [0])
+    travel = _travel(times[sel], feats[sel], [i for i in idx if i < 2] or [0])
+    heading = None if target is None else _heading(times[sel], feats[sel], target, list(idx))
+    return travel, heading

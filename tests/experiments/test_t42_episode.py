@@ -80,8 +80,9 @@ def test_regulation_on_any_plant_probes_the_gains_and_reaches_every_set_point():
 
 def test_adaptation_straightens_the_path_on_a_skewed_plant():
     """The probes see only the primitives' own axes; the plant turns every motion by
-    35 deg. Eq. (20)'s H takes up the turn, so the path is shorter than Eq. (16)'s."""
-    travel = {}
+    35 deg. Eq. (20)'s H takes up the turn, so the path is shorter than Eq. (16)'s, and
+    each set point's heading error is the skew without adaptation and small with it."""
+    travel, heading = {}, {}
     for adaptive in (False, True):
         hand = model_hand(seed=1, skew=math.radians(35.0))
         u0, v0, _ = start_px(hand)
@@ -89,9 +90,17 @@ def test_adaptation_straightens_the_path_on_a_skewed_plant():
         result = run_t42_episode(hand, sps, adaptive=adaptive)
         assert result.reached_all, result.message
         travel[adaptive] = result.travel_px
+        record = result.as_record()
+        heading[adaptive] = record["mean_heading_deg"]
+        assert record["set_points"][0]["heading_deg"] is None  # SP 1: the object is there
+        later = [sp.heading_deg for sp in result.set_points[1:]]
         if adaptive:
             assert result.correction_deg == pytest.approx(-35.0, abs=12.0)
+            assert all(h < 15.0 for h in later)  # the first, while H is still learning
+        else:
+            assert later == pytest.approx([35.0] * 4, abs=6.0)
     assert travel[True] < travel[False]
+    assert heading[True] < 0.5 * heading[False]
 
 
 def test_tracking_a_circle_on_the_model_plant():
