@@ -202,6 +202,8 @@ def _print_per_set_point(adapt: list[dict[str, Any]]) -> None:
             continue
         name = "adaptive" if flag else "Eq. (16)"
         times = " ".join(_fmt(v) for v in _per_set_point(runs, "time_s"))
+        approach = " ".join(_fmt(v) for v in _per_set_point(runs, "approach_s"))
         heads = " ".join(_fmt(v, ".0f") for v in _per_set_point(runs, "heading_deg"))
         print(f"  {name:9} per set point: time s {times}")
+        print(f"  {'':9}                to within tolerance s {approach}")
         print(f"  {'':9}                heading deg {heads}")

@@ -29,6 +29,7 @@ from ihmkit.experiments._t42_results import (
     SetPointResult,
     T42EpisodeResult,
     TrackingReference,
+    _distance,
     _segment,
     _travel,
 )
@@ -280,6 +281,7 @@ def run_t42_episode(
     traj_r: list[np.ndarray] = []
     ctl = None
     state = {"k": 0, "since": None, "sp_start": None, "done": False, "reg_start": None,
+             "first_in": None,
              "track_start": None, "acquired": False}  # fmt: skip
     watchdog = Watchdog(max_age, clock=clock, name="object pose")
     try:
@@ -349,15 +351,15 @@ def run_t42_episode(
                 if within(now):
                     if state["since"] is None:
                         state["since"] = now
+                    if state["first_in"] is None:
+                        state["first_in"] = now - state["sp_start"]
                     if now - state["since"] >= hold_s:
                         k = state["k"]
-                        travel, heading = _segment(traj_t, traj_s, state["sp_start"], now,
-                                                   idx, targets[k])  # fmt: skip
-                        results.append(SetPointResult(k + 1, targets[k], True,
-                                                      now - state["sp_start"], travel,
-                                                      heading))  # fmt: skip
+                        results.append(_set_point(k, targets[k], True, traj_t, traj_s,
+                                                  state, now, idx))  # fmt: skip
                         state["k"] = k + 1
                         state["since"] = None
+                        state["first_in"] = None
                         state["sp_start"] = now
                         if state["k"] == len(targets):
                             state["done"] = "reached_all"
@@ -410,9 +412,7 @@ def run_t42_episode(
         k = state["k"]
         if k < len(targets):
             end = float(times[-1]) if len(times) else state["sp_start"]
-            travel, heading = _segment(traj_t, traj_s, state["sp_start"], end, idx, targets[k])
-            results.append(SetPointResult(k + 1, targets[k], False, end - state["sp_start"],
-                                          travel, heading))  # fmt: skip
+            results.append(_set_point(k, targets[k], False, traj_t, traj_s, state, end, idx))
     reg_start = state["reg_start"]
     end_t = float(times[-1]) if len(times) else t0
     if not tracking and reason == "reached_all":
@@ -443,6 +443,15 @@ def run_t42_episode(
         correction_deg=0.0 if ctl is None else math.degrees(ctl.correction.angle),
         trajectory={"t": times, "features": feats, "targets": refs},
     )
+
+
+def _set_point(k, target, reached, traj_t, traj_s, state, end, idx) -> SetPointResult:
+    """The result of set point ``k`` (0-based), applied at ``state["sp_start"]``, at ``end``."""
+    start = state["sp_start"]
+    travel, heading = _segment(traj_t, traj_s, start, end, idx, target)
+    return SetPointResult(k + 1, target, reached, end - start, travel, heading,
+                          _distance(traj_t, traj_s, start, target, idx),
+                          state["first_in"])  # fmt: skip
 
 
 class _UntilDone:

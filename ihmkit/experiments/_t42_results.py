@@ -78,7 +78,12 @@ class SetPointResult:
     ``time_s``: from the set point's start to its acceptance (or the end); ``travel_px``:
     the object's image travel over it (:func:`_travel`); ``heading_deg``: the mean angle
     between the object's image motion and the line to the set point (:func:`_heading`),
-    deg, None for a projection with one image axis or no motion away from the set point.
+    deg, None for a projection with one image axis or no motion away from the set point;
+    ``distance_px``: the straight line from where the object was at the start to the set
+    point, in the projection's image axes (:func:`_distance`); ``approach_s``: from the
+    start to the first frame within the tolerance (None if none was), so ``time_s -
+    approach_s`` is the settling (leaving the tolerance again restarts the hold) plus the
+    hold.
     """
 
     index: int
@@ -87,6 +92,8 @@ class SetPointResult:
     time_s: float
     travel_px: float
     heading_deg: float | None = None
+    distance_px: float | None = None
+    approach_s: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,6 +143,8 @@ class T42EpisodeResult:
                     "time_s": sp.time_s,
                     "travel_px": sp.travel_px,
                     "heading_deg": sp.heading_deg,
+                    "distance_px": sp.distance_px,
+                    "approach_s": sp.approach_s,
                 }  # fmt: skip
                 for sp in self.set_points
             ],
@@ -238,3 +247,16 @@ def _segment(traj_t, traj_s, t_from: float, t_to: float, idx, target=None):
     travel = _travel(times[sel], feats[sel], [i for i in idx if i < 2] or [0])
     heading = None if target is None else _heading(times[sel], feats[sel], target, list(idx))
     return travel, heading
+
+
+def _distance(traj_t, traj_s, t_from: float, target, idx) -> float | None:
+    """Straight-line image distance, px, from the first frame at or after ``t_from`` to
+    ``target`` (the projection's two features, in the order of ``idx``), over the
+    projection's image axes; None without a frame."""
+    times = np.array(traj_t)
+    after = np.flatnonzero(times >= t_from - 1e-9)
+    if after.size == 0:
+        return None
+    first = np.array(traj_s).reshape(-1, 3)[after[0]]
+    d = [first[i] - target[k] for k, i in enumerate(idx) if i < 2]
+    return float(np.hypot(*d)) if len(d) == 2 else float(abs(d[0]))

@@ -76,6 +76,15 @@ def test_regulation_on_any_plant_probes_the_gains_and_reaches_every_set_point():
     assert result.time_s == pytest.approx(sum(sp.time_s for sp in result.set_points), abs=0.1)
     assert 60.0 - 3 <= result.travel_px <= 60.0 * 1.3
     assert result.set_points[0].time_s == pytest.approx(1.0, abs=0.1)  # SP 1 holds at once
+    # each set point's straight line from where the object was, and its time split: the
+    # approach to the tolerance, then (settling and) the 1 s hold
+    dist = [sp.distance_px for sp in result.set_points]
+    assert dist[0] < 2.0 and dist[1:] == pytest.approx([40.0, 20.0], abs=3.0)
+    for sp in result.set_points:
+        assert 0.0 <= sp.approach_s <= sp.time_s - 1.0 + 1e-9
+    assert result.set_points[1].approach_s > 1.0  # 40 px at lambda = 0.6 /s takes seconds
+    record = result.as_record()["set_points"][1]
+    assert record["distance_px"] == dist[1] and record["approach_s"] > 1.0
 
 
 def test_adaptation_straightens_the_path_on_a_skewed_plant():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ihmkit.experiments import SetPointResult
-from ihmkit.experiments._t42_results import _heading, _mean_heading, _segment
+from ihmkit.experiments._t42_results import _distance, _heading, _mean_heading, _segment
 
 
 def frames(points):
@@ -74,3 +74,13 @@ def test_segment_gives_travel_and_heading_and_the_episode_weights_by_travel():
     ]
     assert _mean_heading(results) == pytest.approx((30 * 10 + 10 * 30) / 40)
     assert _mean_heading(results[2:]) is None
+
+
+def test_distance_is_from_the_first_frame_of_the_set_point():
+    s = np.linspace(0.0, 1.0, 61)[:, None]
+    t, f = frames(np.array([220.0, 160.0]) + s * [60.0, 0.0])  # 220 -> 280 px in u over 2 s
+    assert _distance(t, f, 0.0, (300.0, 200.0), [0, 1]) == pytest.approx(math.hypot(80, 40))
+    assert _distance(t, f, 1.0, (300.0, 200.0), [0, 1]) == pytest.approx(math.hypot(50, 40))
+    assert _distance(t, f, 1.0, (300.0, 0.2), [0, 2]) == pytest.approx(50.0)  # x-theta: u only
+    assert _distance(t, f, 1.0, (150.0, 0.2), [1, 2]) == pytest.approx(10.0)  # y-theta: v only
+    assert _distance(t, f, 5.0, (300.0, 200.0), [0, 1]) is None  # no frame after it
