@@ -87,7 +87,26 @@ PAPER_SETTLING = {
 """Sec. IV.A, cases 2 and 3: settling time (s) of each of the four references."""
 
 PAPER_ADAPTIVE = {True: (63.8, 540.2), False: (81.4, 672.3)}
-"""Sec. IV.C: mean time (s) and travel (px) of three trials, medium cylinder."""
+"""Sec. IV.C: mean time (s) and travel (px) of three trials, medium cylinder.
+
+In this plant (seeds 0-2, three trials each, the per-set-point ``heading_deg``,
+``distance_px`` and ``approach_s`` of the JSON) Eq. (16)'s paths are already almost
+straight: heading errors of 3-10 deg at SPs 2-7, about 32, 12 and 25 deg at SPs 8-10, so
+the path is 7 px longer than the straight lines, all at SPs 8-10; ``H`` takes that out
+(about 11, 5 and 20 deg), travel falls by about 2 %, to the straight-line length. The
+time is 10 s of holds, 7 s of settling (leaving the 3 px tolerance and coming back) and
+34 s of approach, within 1.2 s of ``ln(d / 3 px) / lambda`` for straight unsaturated
+approaches: over it by 2.3 s at SP 9 (the servo rate saturated, which ``H`` cannot
+shorten) and by 0.9 and 0.7 s at SPs 8 and 10 (the heading errors). Adaptation could
+save at most about 1.6 s (3 %) and saves none beyond the trials' scatter: 0.5 s at SP 8;
+none at SP 10, which starts about 10 px off, where ``H`` stops learning; and the ``H``
+learned moving out to SP 8 is 35-45 deg off what moving back from it needs and costs
+about 0.3 s of SP 9. The paper's 20 %
+shorter travel, if its adaptive paths were straight, needs Eq. (16) paths turned by
+about 37 deg (``1 / cos``) all the way in; on a PMP model plant that turns every motion
+by 35 deg (five set points, ``tests/experiments/test_t42_episode.py``), ``H`` gives
+-17 % time and -22 % travel.
+"""
 
 PAPER_TABLE_I = {
     ("cylinder-3cm", "line", "left"): (3.5, 11, 6),
