@@ -76,12 +76,22 @@ def test_regulation_on_any_plant_probes_the_gains_and_reaches_every_set_point():
     assert result.time_s == pytest.approx(sum(sp.time_s for sp in result.set_points), abs=0.1)
     assert 60.0 - 3 <= result.travel_px <= 60.0 * 1.3
     assert result.set_points[0].time_s == pytest.approx(1.0, abs=0.1)  # SP 1 holds at once
+    # each set point's straight line from where the object was, and its time split: the
+    # approach to the tolerance, then (settling and) the 1 s hold
+    dist = [sp.distance_px for sp in result.set_points]
+    assert dist[0] < 2.0 and dist[1:] == pytest.approx([40.0, 20.0], abs=3.0)
+    for sp in result.set_points:
+        assert 0.0 <= sp.approach_s <= sp.time_s - 1.0 + 1e-9
+    assert result.set_points[1].approach_s > 1.0  # 40 px at lambda = 0.6 /s takes seconds
+    record = result.as_record()["set_points"][1]
+    assert record["distance_px"] == dist[1] and record["approach_s"] > 1.0
 
 
 def test_adaptation_straightens_the_path_on_a_skewed_plant():
     """The probes see only the primitives' own axes; the plant turns every motion by
-    35 deg. Eq. (20)'s H takes up the turn, so the path is shorter than Eq. (16)'s."""
-    travel = {}
+    35 deg. Eq. (20)'s H takes up the turn, so the path is shorter than Eq. (16)'s, and
+    each set point's heading error is the skew without adaptation and small with it."""
+    travel, heading = {}, {}
     for adaptive in (False, True):
         hand = model_hand(seed=1, skew=math.radians(35.0))
         u0, v0, _ = start_px(hand)
@@ -89,9 +99,17 @@ def test_adaptation_straightens_the_path_on_a_skewed_plant():
         result = run_t42_episode(hand, sps, adaptive=adaptive)
         assert result.reached_all, result.message
         travel[adaptive] = result.travel_px
+        record = result.as_record()
+        heading[adaptive] = record["mean_heading_deg"]
+        assert record["set_points"][0]["heading_deg"] is None  # SP 1: the object is there
+        later = [sp.heading_deg for sp in result.set_points[1:]]
         if adaptive:
             assert result.correction_deg == pytest.approx(-35.0, abs=12.0)
+            assert all(h < 15.0 for h in later)  # the first, while H is still learning
+        else:
+            assert later == pytest.approx([35.0] * 4, abs=6.0)
     assert travel[True] < travel[False]
+    assert heading[True] < 0.5 * heading[False]
 
 
 def test_tracking_a_circle_on_the_model_plant():
