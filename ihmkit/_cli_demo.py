@@ -2,8 +2,9 @@
 
 Runs the hybrid method (the planner's via points tracked by visual servoing, VF paper
 Sec. 2) on the simulated hand with the default imperfections, beside the planner's
-open-loop execution of the same plan from the same start with the same seed, prints
-both runs' metrics and writes a Fig. 4-style plot when matplotlib is installed.
+open-loop execution from the same start with the same seed (each plans from the start
+it measures with its model, so the two plans may differ a little), prints both runs'
+metrics and writes a Fig. 4-style plot when matplotlib is installed.
 Needs numpy only (``pip install .``). The hands are the study's
 (:data:`ihmkit.experiments.VF_HANDS`): the true hand is the lab's visual-servoing
 prototype, the planner is told the lab planner's geometry, as the lab's was.
@@ -74,20 +75,25 @@ def _run_demo(args) -> int:
         )
         return 0 if hybrid.reached else 1
     print("ihmkit demo: variable-friction hand (simulated, default imperfections), 2 cm square")
+
+    def geometry(h):
+        return f"palm {h.palm_width * 100:.1f} cm, pads {h.pad_thickness * 100:.1f} cm"
+
     print(
-        "the hand is the lab's visual-servoing prototype (palm 6.2 cm, pads 1.8 cm); the "
-        "planner is told its planner's geometry (5.0 cm, 1.0 cm), as the lab's was"
+        f"the hand is the lab's visual-servoing prototype ({geometry(grasp.hand)}); the "
+        f"planner is told its planner's geometry ({geometry(told.hand)}), as the lab's was"
     )
     print(
         "start d_L 7.5 cm, d_R 7.5 cm, -90 deg  ->  goal d_L 10.7 cm, d_R 11.5 cm, +90 deg "
         "(two turns and slides)"
     )
-    plan = hybrid.extra
-    print(
-        f"plan: {plan.get('plan_steps', '?')} steps, {plan.get('plan_switches', '?')} friction "
-        f"switches, object path {_fmt(plan.get('plan_path_length_m'), 100, ' cm')}, "
-        f"{len(hybrid.via_points)} via points"
-    )
+    for name, run in (("hybrid", hybrid), ("planner", planner)):
+        plan = run.extra
+        print(
+            f"{name}'s plan: {plan.get('plan_steps', '?')} steps, "
+            f"{plan.get('plan_switches', '?')} friction switches, object path "
+            f"{_fmt(plan.get('plan_path_length_m'), 100, ' cm')}, {len(run.via_points)} via points"
+        )
     cm = (100.0, " cm")
     rows = (
         ("outcome", hybrid.reason, planner.reason),

@@ -76,7 +76,7 @@ def _run(args) -> int:
         "model_error": args.model_error,
         "seed": args.seed,
         "hand": args.hand,
-        "planner_hand": args.planner_hand,
+        "planner_hand": args.hand if args.planner_hand == "same" else args.planner_hand,
     }
     if len(errors) > 1:
         out["summary_correct_model"] = summarize(
@@ -108,7 +108,7 @@ def _print_tables(args, runs, errors, methods, vf_table) -> None:
         h = VF_HANDS[name]
         return f"{name} prototype (w_p {h.palm_width * 100:g} cm, f_w {h.pad_thickness * 100:g} cm)"
 
-    told = "the true hand" if args.planner_hand == "same" else geometry(args.planner_hand)
+    told = "the true hand" if args.planner_hand == "same" else f"the {geometry(args.planner_hand)}"
     print(
         f"ihmkit experiment vf: {len(runs)} runs (goals {args.goals}, repeat {args.repeat}, "
         f"seed {args.seed}), simulated VF hand with the default imperfections\n"

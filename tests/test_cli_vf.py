@@ -47,7 +47,7 @@ def test_experiment_vf_names_the_hands(tmp_path, capsys):
     assert main(f"{args} {tmp_path / 'a.json'}".split()) == 0
     text = capsys.readouterr().out
     assert "true hand: the servoing prototype (w_p 6.2 cm, f_w 1.8 cm)" in text
-    assert "the planner is told planner prototype (w_p 5 cm, f_w 1 cm)" in text
+    assert "the planner is told the planner prototype (w_p 5 cm, f_w 1 cm)" in text
     data = json.loads((tmp_path / "a.json").read_text())
     assert (data["hand"], data["planner_hand"]) == ("servoing", "planner")
     assert main(f"{args} {tmp_path / 'b.json'} --hand planner --planner-hand same".split()) == 0

@@ -117,6 +117,19 @@ class FeedforwardController(_Base):
         self._i = 0
         self._prev = plan.states[0]
         self._target: float | None = None
+        self._segment: tuple | None = None  # (via index, driver, absolute angle or None)
+
+    def _driver_and_angle(self, via) -> tuple[Finger, float | None]:
+        """The finger that drives the segment to ``via`` and, for a slide, its angle
+        there (the model's, absolute); a turn is driven by the left finger."""
+        if via.action.startswith("rotate"):
+            return Finger.LEFT, None
+        holding = via.mode.holding_finger
+        before = self.model.finger_angles(self._prev, holding)
+        after = self.model.finger_angles(via.state, holding)
+        h = 0 if holding is Finger.LEFT else 1
+        driver = opening_finger(via.mode, after[h] - before[h])
+        return driver, after[0 if driver is Finger.LEFT else 1]
 
     def step(self, m: Measurement, io: VFHandIO) -> Command:
         vias = self.plan.via_points
@@ -125,25 +138,20 @@ class FeedforwardController(_Base):
             ok = state.face == self.goal_state.face and self.error(m) <= self.opt.tolerance
             return Command(io.mode or FrictionMode.ROTATE, done="reached" if ok else "completed")
         via = vias[self._i]
-        if io.mode != via.mode:
-            return Command(via.mode, phase=via.action)
-        rotating = via.action.startswith("rotate")
+        if self._segment is None or self._segment[0] != self._i:
+            self._segment = (self._i, *self._driver_and_angle(via))
+        _, driver, angle = self._segment
+        if io.mode != via.mode or io.driver is not driver:
+            return Command(via.mode, driver=driver, phase=via.action)
+        self._driver = driver
+        rotating = angle is None
         rate = self.opt.turn_rate if rotating else self.opt.max_rate
         if self._target is None:
             self._t0 = m.time
             if rotating:
-                self._driver = Finger.LEFT
-                delta = turn_drive(self.model, self._prev, turn_of(via.action))[0]
-                target = io.goal + delta
+                target = io.goal + turn_drive(self.model, self._prev, turn_of(via.action))[0]
             else:
-                holding = via.mode.holding_finger
-                before = self.model.finger_angles(self._prev, holding)
-                after = self.model.finger_angles(via.state, holding)
-                h = 0 if holding is Finger.LEFT else 1
-                self._driver = opening_finger(via.mode, after[h] - before[h])
-                target = after[0 if self._driver is Finger.LEFT else 1]
-            if io.driver is not self._driver:
-                return Command(via.mode, driver=self._driver, phase=via.action)
+                target = angle
             lo, hi = (
                 self.model.hand.theta_left_limits
                 if self._driver is Finger.LEFT

@@ -35,7 +35,6 @@ from ihmkit.experiments._vf_setup import (
     control_options,
     goal_of,
     make_controller,
-    planning_model_planner,
 )
 from ihmkit.hw.loop import run_loop
 from ihmkit.hw.safety import EndPolicy, RunLog, SafeStateGuard, Watchdog
@@ -43,7 +42,7 @@ from ihmkit.kinematics import VFGrasp
 from ihmkit.servo import measured_state
 from ihmkit.state import Finger, FrictionMode, Pose2D
 
-__all__ = ["METHODS", "REASONS", "VFEpisodeResult", "planning_model_planner", "run_vf_episode"]
+__all__ = ["METHODS", "REASONS", "run_vf_episode"]
 
 METHODS = ("planner", "servo", "hybrid")
 REASONS = ("reached", "completed", "timeout", "lost_grasp", "unreachable", "fault")
@@ -100,7 +99,7 @@ def run_vf_episode(
         (``gain=0.4, tolerance=0.004``).
     planner : VFPlanner, optional
         A planner to reuse (by default one is built on ``model`` shrunk by
-        ``plan_margin``, :func:`planning_model_planner`).
+        ``plan_margin``, :func:`~ihmkit.experiments.planning_model_planner`).
     rate_hz : float
         Control rate, Hz (the camera gives 30 frames per second).
     timeout : float
@@ -126,7 +125,7 @@ def run_vf_episode(
         are taken for the error, s (0: the last ticks' poses).
     plan_margin : float
         Plans keep this far inside the workspace's edges, m
-        (:func:`planning_model_planner`; ignored when ``planner`` is given).
+        (:func:`~ihmkit.experiments.planning_model_planner`; ignored when ``planner`` is given).
 
     Returns
     -------

@@ -107,12 +107,12 @@ def make_controller(method, model, goal_state, goal_pose, opts, dt, start, plann
     if method == "servo":
         face = start.face
         for turn in turn_directions(model.n_faces, face, goal_state.face):
-            # one location per face on the way: raises when a turn is nowhere feasible
-            loc = turn_location(
+            # one location per face on the way, for its check: raises when a turn is
+            # nowhere feasible
+            turn_location(
                 model, FingerSpaceState(start.d_left, start.d_right, face), turn, margin=0.0
             )
             face = (face - 1) % model.n_faces if turn.value == "cw" else (face + 1) % model.n_faces
-            del loc
         return ServoController(model, goal_state, goal_pose, opts, dt)
     if planner is None:
         planner = planning_model_planner(model, plan_margin)

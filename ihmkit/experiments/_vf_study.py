@@ -23,8 +23,12 @@ finger angles the feedforward commands - is told the lab planner's geometry (``w
 the hand's public repository, which sends the planned angles to the servos) were,
 while its visual-servoing node used 6.2 and 1.8 cm on the same hand. That is the
 "inaccuracy of the hand-object model" to which the VF paper (Sec. 2, the hybrid
-method) attributes the planner's open-loop error. ``planner_hand="same"`` tells the
-planner the true hand instead.
+method) attributes the planner's open-loop error. Hybrid plans with the planner's
+geometry from the finger state its tracker measured on the true hand's model, and
+tracks the plan's via poses (where the planner believed the object would be).
+``planner_hand="same"`` tells the planner the true hand instead. Records carry the
+task's states (on the true hand) as ``start_state``/``goal_state`` and the controller
+model's as ``model_start_state``/``model_goal_state``.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import replace
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -65,10 +70,12 @@ DEFAULT_OBJECTS = (
 )
 GOALS = ("goal-1", "goal-2", "goal-3", "goal-4")
 _FINGER_END = 0.15  # m: the lab executor's finger length (FINGER_END, Motion_plan.py)
-HANDS = {
-    "servoing": replace(VFHand.servoing_prototype(), pad_end=_FINGER_END),
-    "planner": VFHand(pad_end=_FINGER_END),
-}
+HANDS = MappingProxyType(
+    {
+        "servoing": replace(VFHand.servoing_prototype(), pad_end=_FINGER_END),
+        "planner": VFHand(pad_end=_FINGER_END),
+    }
+)
 """The lab's two VF hand geometries by name (REFERENCE.md section 1): the
 visual-servoing prototype (``w_p`` 6.2 cm, ``f_w`` 1.8 cm), the study's true hand by
 default, and the planner prototype (5.0 and 1.0 cm), the geometry the lab's planner
@@ -121,14 +128,13 @@ def object_from_spec(spec: str, scale: float = 1.0) -> Polygon:
 
 
 def _hand(name: str) -> VFHand:
-    try:
-        return HANDS[name]
-    except (KeyError, TypeError):
-        raise ConfigurationError(f"hand must be one of {sorted(HANDS)}, got {name!r}") from None
+    if not isinstance(name, str) or name not in HANDS:
+        raise ConfigurationError(f"hand must be one of {sorted(HANDS)}, got {name!r}")
+    return HANDS[name]
 
 
 @functools.lru_cache(maxsize=32)
-def _grasp(spec: str, scale: float = 1.0, hand: str = "planner") -> VFGrasp:
+def _grasp(spec: str, scale: float, hand: str) -> VFGrasp:
     return VFGrasp(_hand(hand), object_from_spec(spec, scale))
 
 
@@ -301,8 +307,8 @@ def vf_tasks(
 
 
 @functools.lru_cache(maxsize=16)
-def _planner(spec: str, scale: float, hand: str = "planner"):
-    from ihmkit.experiments._vf_episode import planning_model_planner
+def _planner(spec: str, scale: float, hand: str):
+    from ihmkit.experiments._vf_setup import planning_model_planner
 
     return planning_model_planner(_grasp(spec, scale, hand))
 
@@ -319,8 +325,9 @@ def run_vf_task(task: dict[str, Any]) -> dict[str, Any]:
 
     spec = task["object"]
     scale = 1.0 + float(task["model_error"])
-    hand_name = task.get("hand", TRUE_HAND)
-    plan_name = task.get("planner_hand", PLANNER_HAND)
+    hand_name, plan_name = task.get("hand"), task.get("planner_hand")
+    _hand(hand_name)  # a task of vf_tasks names both hands
+    _hand(plan_name)
     truth = _grasp(spec, 1.0, hand_name)
     method = task["method"]
     # the object's size error is every method's; the hand's geometry error the planner's
@@ -347,6 +354,10 @@ def run_vf_task(task: dict[str, Any]) -> dict[str, Any]:
         hand.close()
     record = result.to_record()
     record["goal_pose"] = record.pop("goal")
+    # the task's states are on the true hand; the model's (the planner's) may differ
+    record["model_start_state"] = record.pop("start_state")
+    record["model_goal_state"] = record.pop("goal_state")
+    record["start_state"], record["goal_state"] = task["start_state"], task["goal_state"]
     record.update(
         object=spec,
         goal=task["goal"],
@@ -354,7 +365,7 @@ def run_vf_task(task: dict[str, Any]) -> dict[str, Any]:
         model_error=task["model_error"],
         seed=task["seed"],
         hand=hand_name,
-        planner_hand=plan_name,
+        planner_hand=None if method == "servo" else plan_name,
     )
     record["true_error_m"] = math.hypot(true_pose.x - goal.x, true_pose.y - goal.y)
     if task.get("keep_trajectory"):

@@ -61,7 +61,7 @@ class Turner:
         """A rotation is in progress."""
         return self._turn is not None
 
-    def start(self, m: Measurement, io: VFHandIO, basis: FingerSpaceState, turn: Turn) -> None:
+    def start(self, m: Measurement, basis: FingerSpaceState, turn: Turn) -> None:
         """Begin a rotation; the left finger turns by the model's angle change from
         ``basis`` (a state from which the turn is feasible)."""
         delta, _, new_face = turn_drive(self.model, basis, turn)
@@ -134,7 +134,7 @@ class Turner:
             _near(state, loc, self.opt.location_tolerance)
             and rotation_feasible(self.model, state, turn)
         ):
-            self.start(m, io, state, turn)
+            self.start(m, state, turn)
             cmd = self.step(m, io)
             assert cmd is not None
             return cmd

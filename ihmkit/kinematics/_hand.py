@@ -44,7 +44,8 @@ class VFHand:
         object leaves the pad (:class:`~ihmkit.sim.plants.VFPlant`); the kinematics do
         not use it. None (the default): 2 mm past the contact range's upper end. The
         lab's executor gave its fingers 15 cm (``FINGER_END`` of ``Motion_plan.py`` in
-        the hand's public repository). At least the contact range's upper end.
+        the hand's public repository). At least the contact range's upper end (a pad
+        that ends exactly there is 2 mm shorter than the default).
     """
 
     palm_width: float = 0.05
@@ -82,6 +83,8 @@ class VFHand:
                 check_scalar("max_penetration", self.max_penetration, nonnegative=True),
             )
         if self.pad_end is not None:
+            if isinstance(self.pad_end, bool):
+                raise ConfigurationError(f"pad_end must be a length in m, got {self.pad_end!r}")
             end = check_scalar("pad_end", self.pad_end, positive=True)
             if end < self.contact_range[1]:
                 raise ConfigurationError(

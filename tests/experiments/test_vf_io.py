@@ -6,7 +6,7 @@ import pytest
 
 from ihmkit.errors import ConfigurationError
 from ihmkit.experiments import standard_start
-from ihmkit.experiments._vf_io import VFHandIO, driver_of, opening_finger
+from ihmkit.experiments._vf_io import VFHandIO, opening_finger
 from ihmkit.hw.interfaces import OperatingMode
 from ihmkit.hw.safety import Watchdog
 from ihmkit.kinematics import Polygon, VFGrasp, VFHand
@@ -34,17 +34,6 @@ ON_LEFT, ON_RIGHT = FrictionMode.SLIDE_ON_LEFT, FrictionMode.SLIDE_ON_RIGHT
 )
 def test_the_finger_that_opens_drives(mode, rate, expected):
     assert opening_finger(mode, rate) is expected
-
-
-def test_the_opener_is_the_finger_whose_angle_moves_outward():
-    # Outward is +angle for the left finger and -angle for the right one; in a slide
-    # both turn the same way, so exactly one of them opens.
-    for mode, holding in ((ON_RIGHT, L), (ON_LEFT, R)):
-        for rate in (-0.2, 0.2):
-            opener = opening_finger(mode, rate)
-            outward = rate > 0.0 if opener is L else rate < 0.0
-            assert outward, (mode, rate, opener)
-            assert (opener is holding) == (driver_of(mode) is opener)
 
 
 @pytest.fixture()

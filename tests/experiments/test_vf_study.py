@@ -22,9 +22,10 @@ from ihmkit.servo import turn_location
 from ihmkit.state import Finger
 
 
+@pytest.mark.parametrize("hand", [VFHand(), *VF_HANDS.values()], ids=["default", *VF_HANDS])
 @pytest.mark.parametrize("spec", DEFAULT_OBJECTS)
-def test_standard_goals_follow_the_paper(spec):
-    grasp = VFGrasp(VFHand(), object_from_spec(spec))
+def test_standard_goals_follow_the_paper(spec, hand):
+    grasp = VFGrasp(hand, object_from_spec(spec))
     start = standard_start(grasp)
     goals = standard_goals(grasp, start)
     n, k = grasp.n_faces, start.face
@@ -94,8 +95,42 @@ def test_the_planner_told_the_other_hand_ends_further_from_the_goal():
     assert runs["planner"]["true_error_m"] > runs["same"]["true_error_m"] + 0.004
 
 
-def test_random_goals_are_seeded_and_feasible():
-    grasp = VFGrasp(VFHand(), object_from_spec("square:0.025"))
+def test_only_the_planner_methods_are_told_the_planner_hand(monkeypatch):
+    """The plant is the true hand whatever the planner is told; servo never sees the
+    planner's hand; records carry the task's (true-hand) states."""
+    import ihmkit.sim
+
+    built = []
+    real = ihmkit.sim.vf_sim_hand
+
+    def spy(grasp, *args, **kwargs):
+        built.append(grasp.hand)
+        return real(grasp, *args, **kwargs)
+
+    monkeypatch.setattr(ihmkit.sim, "vf_sim_hand", spy)
+    runs = {}
+    for told in ("planner", "same"):
+        for t in vf_tasks(["square:0.025"], ["servo", "planner"], "goal-1", seed=4,
+                          timeout=30.0, planner_hand=told):  # fmt: skip
+            runs[told, t["method"]] = (t, run_vf_task(t))
+    assert built == [VF_HANDS["servoing"]] * 4
+    (_, servo), (_, servo_same) = runs["planner", "servo"], runs["same", "servo"]
+    assert servo == servo_same and servo["planner_hand"] is None
+    task, planner = runs["planner", "planner"]
+    assert planner["start_state"] == task["start_state"]
+    assert planner["goal_state"] == task["goal_state"]
+    # the planner measured the start with the other hand's model: another finger state
+    assert planner["model_start_state"] != runs["same", "planner"][1]["model_start_state"]
+    bad = dict(task, planner_hand="lab")
+    with pytest.raises(ConfigurationError, match="hand must be one of"):
+        run_vf_task(bad)
+    with pytest.raises(ConfigurationError, match="hand must be one of"):
+        run_vf_task({k: v for k, v in task.items() if k != "hand"})
+
+
+@pytest.mark.parametrize("hand", ["planner", "servoing"])
+def test_random_goals_are_seeded_and_feasible(hand):
+    grasp = VFGrasp(VF_HANDS[hand], object_from_spec("square:0.025"))
     a, b = random_goals(grasp, 5, 1), random_goals(grasp, 5, 1)
     assert a == b and a != random_goals(grasp, 5, 2)
     assert all(grasp.is_feasible(g) for g in a)

@@ -65,7 +65,7 @@ def test_pad_end_reaches_the_contact_range_and_is_finite():
     assert VFHand().pad_end is None
     with pytest.raises(ConfigurationError, match="contact range's upper end"):
         VFHand(pad_end=0.12)  # inside the 6.5-13 cm contact range
-    for bad in (float("nan"), -0.15, "long"):
+    for bad in (float("nan"), -0.15, "long", True):
         with pytest.raises(ConfigurationError, match="pad_end"):
             VFHand(pad_end=bad)
 
