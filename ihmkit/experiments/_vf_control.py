@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from ihmkit.errors import GraspLostError, InfeasibleStateError, NoPathError
-from ihmkit.experiments._vf_io import Measurement, VFHandIO, opening_finger
+from ihmkit.experiments._vf_io import Measurement, VFHandIO, flat_on, opening_finger
 from ihmkit.experiments._vf_options import Command, VFControlOptions
 from ihmkit.experiments._vf_sliding import Slider
 from ihmkit.experiments._vf_turning import Turner, near_limit, turn_of
@@ -41,11 +41,6 @@ __all__ = [
     "HybridController",
     "snap_to_lattice",
 ]
-
-
-def _flat_on(io: VFHandIO) -> Finger:
-    holding = None if io.mode is None else io.mode.holding_finger
-    return Finger.LEFT if holding is None else holding
 
 
 def _xy(p: Pose2D) -> np.ndarray:
@@ -69,7 +64,7 @@ class _Base:
 
     # -- measuring -----------------------------------------------------------------
     def state_of(self, m: Measurement, io: VFHandIO) -> FingerSpaceState:
-        state = measured_state(self.model, m.pose, m.theta_left, m.theta_right, _flat_on(io))
+        state = measured_state(self.model, m.pose, m.theta_left, m.theta_right, flat_on(io.mode))
         lo, hi = self.model.hand.contact_range
         lost = self.opt.lost_margin
         for name, d in (("d_left", state.d_left), ("d_right", state.d_right)):

@@ -28,7 +28,7 @@ from ihmkit.errors import (
     NoPathError,
     StaleFeedbackError,
 )
-from ihmkit.experiments._vf_io import VFHandIO, check_vf_hand, hand_sleep
+from ihmkit.experiments._vf_io import VFHandIO, check_vf_hand, flat_on, hand_sleep
 from ihmkit.experiments._vf_options import Command, VFControlOptions
 from ihmkit.experiments._vf_result import VFEpisodeResult, episode_result, refused_result
 from ihmkit.experiments._vf_setup import (
@@ -224,8 +224,7 @@ def run_vf_episode(
             write({"event": "fault", "message": message})
             result = refused_result(method, message, write, goal_pose, reason="fault")
             return result
-        holding = FrictionMode(surfaces[Finger.LEFT], surfaces[Finger.RIGHT]).holding_finger
-        flat = Finger.LEFT if holding is None else holding
+        flat = flat_on(FrictionMode(surfaces[Finger.LEFT], surfaces[Finger.RIGHT]))
         start_pose = m0.pose
         start_state = measured_state(model, m0.pose, m0.theta_left, m0.theta_right, flat)
         write({"event": "start", "pose": start_pose, "state": start_state, "goal_pose": goal_pose})

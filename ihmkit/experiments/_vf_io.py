@@ -32,7 +32,7 @@ from ihmkit.hw.safety import Watchdog
 from ihmkit.kinematics import VFHand
 from ihmkit.state import Finger, Friction, FrictionMode, Pose2D
 
-__all__ = ["Measurement", "VFHandIO", "driver_of", "hand_sleep", "opening_finger"]
+__all__ = ["Measurement", "VFHandIO", "driver_of", "flat_on", "hand_sleep", "opening_finger"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,11 +84,18 @@ def hand_sleep(hand):
     return sleep
 
 
-def driver_of(mode: FrictionMode) -> Finger:
-    """The position-controlled finger a mode starts with: the holding finger while
-    sliding, the left finger while rotating."""
-    holding = mode.holding_finger
+def flat_on(mode: FrictionMode | None) -> Finger:
+    """The finger the object lies on in ``mode``: its holding finger; the left one while
+    rotating and before any mode is set (the reference finger of
+    :func:`ihmkit.servo.measured_state`)."""
+    holding = None if mode is None else mode.holding_finger
     return Finger.LEFT if holding is None else holding
+
+
+def driver_of(mode: FrictionMode) -> Finger:
+    """The position-controlled finger a mode starts with: the finger the object lies on
+    (:func:`flat_on`), the holding finger while sliding, the left one while rotating."""
+    return flat_on(mode)
 
 
 def opening_finger(mode: FrictionMode, holding_rate: float) -> Finger:

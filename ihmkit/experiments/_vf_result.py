@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 
 from ihmkit.errors import InfeasibleStateError
-from ihmkit.experiments._vf_io import VFHandIO
+from ihmkit.experiments._vf_io import VFHandIO, flat_on
 from ihmkit.kinematics import VFGrasp
 from ihmkit.servo import measured_state
-from ihmkit.state import Finger, FingerSpaceState, Pose2D, wrap_angle
+from ihmkit.state import FingerSpaceState, Pose2D, wrap_angle
 
 __all__ = ["VFEpisodeResult", "episode_result", "refused_result"]
 
@@ -165,11 +165,7 @@ def episode_result(
         last = io.last
         if last is not None:
             with contextlib.suppress(InfeasibleStateError):
-                flat = (
-                    Finger.LEFT
-                    if io.mode is None or io.mode.holding_finger is None
-                    else (io.mode.holding_finger)
-                )
+                flat = flat_on(io.mode)
                 st = measured_state(model, last.pose, last.theta_left, last.theta_right, flat)
                 face_ok = st.face == goal_state.face
     reason = info["reason"]

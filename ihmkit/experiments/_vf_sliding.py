@@ -113,14 +113,11 @@ def slide_ratio(model: VFGrasp, state: FingerSpaceState, holding: Finger) -> flo
     the same way, so the ratio is positive; 1 where the model has no closure there
     (the measured state need not be feasible on the model)."""
     h = 0 if holding is Finger.LEFT else 1
-    eps = 1e-4
+    sliding = "d_right" if holding is Finger.LEFT else "d_left"  # the sliding contact
+    d, eps = getattr(state, sliding), 1e-4
     try:
-        if holding is Finger.LEFT:
-            a = model.finger_angles(replace(state, d_right=state.d_right - eps), holding)
-            b = model.finger_angles(replace(state, d_right=state.d_right + eps), holding)
-        else:
-            a = model.finger_angles(replace(state, d_left=state.d_left - eps), holding)
-            b = model.finger_angles(replace(state, d_left=state.d_left + eps), holding)
+        a = model.finger_angles(replace(state, **{sliding: d - eps}), holding)
+        b = model.finger_angles(replace(state, **{sliding: d + eps}), holding)
     except InfeasibleStateError:
         return 1.0
     d_hold = b[h] - a[h]
